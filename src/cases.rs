@@ -1,0 +1,163 @@
+//! Exact answers of the validation cases (../shared/CASES.md), computed from the scene's own
+//! parameters, and the measured quantity of the current state next to them.
+
+use std::f64::consts::PI;
+
+use crate::engine::diagnostics::{CaseValues, Record};
+use crate::engine::particles::phase_at;
+use crate::engine::Simulation;
+
+/// Start-up of plane Poiseuille flow between walls at y = 0 and y = W driven by a body force f
+/// per unit mass, from rest:
+///     u(y, t) = f y (W - y) / (2 nu) - sum_{n odd} 4 f W^2 / (nu pi^3 n^3) sin(n pi y / W) exp(-n^2 pi^2 nu t / W^2).
+pub fn poiseuille_velocity(y: f64, t: f64, w: f64, nu: f64, f: f64) -> f64 {
+    let steady = f * y * (w - y) / (2.0 * nu);
+    let mut s = 0.0;
+    let mut n = 1;
+    while n < 2000 {
+        let nf = n as f64;
+        let decay = (-(nf * PI / w).powi(2) * nu * t).exp();
+        let term = 4.0 * f * w * w / (nu * PI.powi(3) * nf.powi(3)) * (nf * PI * y / w).sin() * decay;
+        s += term;
+        if decay < 1e-17 && n > 10 {
+            break;
+        }
+        n += 2;
+    }
+    steady - s
+}
+
+/// Hydrostatic pressure relative to the top of the box: p(x) = integral of rho g along the
+/// column above x (horizontal layers; one phase: p = rho g . (x - x_top)).
+fn hydrostatic_pressure(sim: &Simulation, x: [f64; 2], g: [f64; 2]) -> f64 {
+    let scene = sim.scene();
+    if scene.phases.len() == 1 {
+        return scene.phases[0].density * (g[0] * x[0] + g[1] * x[1]);
+    }
+    // Integrate rho g_y from the top of the box down to x along its column (midpoint rule).
+    let top = sim.domain.max[1];
+    let steps = 4000usize;
+    let dy = (top - x[1]) / steps as f64;
+    let mut p = 0.0;
+    for k in 0..steps {
+        let y = x[1] + (k as f64 + 0.5) * dy;
+        let rho = scene.phases[phase_at(scene, [x[0], y]) as usize].density;
+        p -= rho * g[1] * dy;
+    }
+    p
+}
+
+/// Hydrostatic tank: pressure error (max over fluid particles, after removing the mean offset)
+/// relative to rho_max |g| H, and the spurious speed relative to sqrt(|g| H).
+pub fn hydrostatic(sim: &Simulation) -> CaseValues {
+    let g = sim.scene().gravity_vector().unwrap_or([0.0, 0.0]);
+    let gm = (g[0] * g[0] + g[1] * g[1]).sqrt();
+    let ext = sim.domain.extent();
+    let height = if g[1] != 0.0 { ext[1] } else { ext[0] };
+    let rho_max = sim.scene().phases.iter().map(|p| p.density).fold(0.0, f64::max);
+    let nw = sim.parts.n_wall;
+    let n = sim.parts.len();
+    let diffs: Vec<f64> = (nw..n)
+        .map(|i| sim.parts.p[i] - hydrostatic_pressure(sim, sim.parts.x[i], g))
+        .collect();
+    let mean = diffs.iter().sum::<f64>() / diffs.len().max(1) as f64;
+    let perr = diffs.iter().map(|d| (d - mean).abs()).fold(0.0, f64::max);
+    let vmax = sim.parts.v[nw..]
+        .iter()
+        .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
+        .fold(0.0, f64::max);
+    let scale = rho_max * gm * height;
+    let speed_scale = (gm * height).sqrt();
+    let mut cv = CaseValues::default();
+    cv.measured.push("pressure_error_max", perr);
+    cv.analytic.push("pressure_scale", scale);
+    cv.analytic.push("speed", 0.0);
+    cv.errors.push("pressure", perr / scale);
+    cv.errors.push("spurious_speed", vmax / speed_scale);
+    cv
+}
+
+/// Poiseuille start-up: max |u - u_exact| over fluid particles relative to the exact centreline
+/// speed at the same time, and the largest |v_y|.
+pub fn poiseuille(sim: &Simulation) -> CaseValues {
+    let scene = sim.scene();
+    let f = scene.gravity_vector().map(|g| g[0]).unwrap_or(0.0);
+    let nu = scene.phases[0].viscosity / scene.phases[0].density;
+    let (y0, w) = (sim.domain.min[1], sim.domain.extent()[1]);
+    let t = sim.time;
+    let uc = poiseuille_velocity(0.5 * w, t, w, nu, f);
+    let nw = sim.parts.n_wall;
+    let (mut err, mut vy) = (0.0f64, 0.0f64);
+    for i in nw..sim.parts.len() {
+        let y = sim.parts.x[i][1] - y0;
+        let ue = poiseuille_velocity(y, t, w, nu, f);
+        err = err.max((sim.parts.v[i][0] - ue).abs());
+        vy = vy.max(sim.parts.v[i][1].abs());
+    }
+    let mut cv = CaseValues::default();
+    cv.measured.push("centreline_speed_exact", uc);
+    cv.measured.push("velocity_error_max", err);
+    cv.analytic.push("centreline_speed", uc);
+    cv.errors.push("velocity", if uc > 0.0 { err / uc } else { f64::NAN });
+    cv.errors.push("cross_velocity", if uc > 0.0 { vy / uc } else { f64::NAN });
+    cv
+}
+
+/// Taylor-Green vortex: the amplitude A(t) of the mode (least-squares projection of the particle
+/// velocities onto u = -cos kx sin ky, v = sin kx cos ky at the particle positions), and the
+/// decay rate from a least-squares fit of ln A over all records so far, against 2 nu k^2.
+pub fn taylor_green(sim: &mut Simulation) -> CaseValues {
+    let scene = sim.scene().clone();
+    let nu = scene.phases[0].viscosity / scene.phases[0].density;
+    let l = sim.domain.extent()[0];
+    let k = 2.0 * PI / l;
+    let u0 = match scene.initial_velocity {
+        crate::scene::InitialVelocity::TaylorGreen { amplitude } => amplitude,
+        _ => 1.0,
+    };
+    let (mut num, mut den) = (0.0, 0.0);
+    let nw = sim.parts.n_wall;
+    for i in nw..sim.parts.len() {
+        let x = sim.parts.x[i];
+        let (xs, ys) = (x[0] - sim.domain.min[0], x[1] - sim.domain.min[1]);
+        let m = [-(k * xs).cos() * (k * ys).sin(), (k * xs).sin() * (k * ys).cos()];
+        let v = sim.parts.v[i];
+        num += v[0] * m[0] + v[1] * m[1];
+        den += m[0] * m[0] + m[1] * m[1];
+    }
+    let amp = num / den;
+    let rate_exact = 2.0 * nu * k * k;
+    if sim.history.last().map(|h| h[0]) != Some(sim.time) {
+        sim.history.push([sim.time, amp]);
+    }
+    // Least-squares slope of ln A against t.
+    let pts: Vec<[f64; 2]> = sim
+        .history
+        .iter()
+        .filter(|h| h[1] > 0.0)
+        .map(|h| [h[0], h[1].ln()])
+        .collect();
+    let rate = if pts.len() >= 2 {
+        let m = pts.len() as f64;
+        let (st, sl) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
+        let (tm, lm) = (st / m, sl / m);
+        let (mut sxy, mut sxx) = (0.0, 0.0);
+        for p in &pts {
+            sxy += (p[0] - tm) * (p[1] - lm);
+            sxx += (p[0] - tm) * (p[0] - tm);
+        }
+        -sxy / sxx
+    } else {
+        f64::NAN
+    };
+    let amp_exact = u0 * (-rate_exact * sim.time).exp();
+    let mut cv = CaseValues::default();
+    cv.measured.push("amplitude", amp);
+    cv.measured.push("decay_rate", rate);
+    cv.analytic.push("amplitude", amp_exact);
+    cv.analytic.push("decay_rate", rate_exact);
+    cv.errors.push("amplitude", amp / amp_exact - 1.0);
+    cv.errors.push("decay_rate", rate / rate_exact - 1.0);
+    
+    cv
+}

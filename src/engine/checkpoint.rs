@@ -1,0 +1,226 @@
+//! The whole simulation state as bytes, and back. A restored run continues exactly as the
+//! uninterrupted one: the state includes the warm starts and the matrix the pressure
+//! preconditioner was factored from (its factorisation is rebuilt bit for bit on restore).
+//!
+//! Layout: magic `MNSCKPT1`, then little-endian fields in a fixed order; the scene as JSON.
+
+use crate::scene::Scene;
+
+use super::diagnostics::Record;
+use super::linear_solver::SolveStats;
+use super::management::ManagementStats;
+use super::particles::{Particles, WallBc};
+use super::simulation::{StepInfo, Totals};
+use super::sparse::Csr;
+use super::timestep::DtLimit;
+use super::{EngineError, Simulation};
+
+const MAGIC: &[u8; 8] = b"MNSCKPT1";
+
+struct W(Vec<u8>);
+
+impl W {
+    fn u64(&mut self, v: u64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn f64(&mut self, v: f64) {
+        self.0.extend_from_slice(&v.to_le_bytes());
+    }
+    fn bytes(&mut self, b: &[u8]) {
+        self.u64(b.len() as u64);
+        self.0.extend_from_slice(b);
+    }
+    fn f64s(&mut self, v: impl ExactSizeIterator<Item = f64>) {
+        self.u64(v.len() as u64);
+        for x in v {
+            self.f64(x);
+        }
+    }
+}
+
+struct Rd<'a>(&'a [u8]);
+
+impl<'a> Rd<'a> {
+    fn take(&mut self, n: usize) -> Result<&'a [u8], EngineError> {
+        if self.0.len() < n {
+            return Err(EngineError::Checkpoint("truncated".into()));
+        }
+        let (a, b) = self.0.split_at(n);
+        self.0 = b;
+        Ok(a)
+    }
+    fn u64(&mut self) -> Result<u64, EngineError> {
+        let b = self.take(8)?;
+        Ok(u64::from_le_bytes(b.try_into().expect("8 bytes")))
+    }
+    fn f64(&mut self) -> Result<f64, EngineError> {
+        Ok(f64::from_bits(self.u64()?))
+    }
+    fn len(&mut self, elem: usize) -> Result<usize, EngineError> {
+        let n = self.u64()? as usize;
+        if n.saturating_mul(elem) > self.0.len() {
+            return Err(EngineError::Checkpoint("length past the end".into()));
+        }
+        Ok(n)
+    }
+    fn bytes(&mut self) -> Result<&'a [u8], EngineError> {
+        let n = self.len(1)?;
+        self.take(n)
+    }
+    fn f64s(&mut self) -> Result<Vec<f64>, EngineError> {
+        let n = self.len(8)?;
+        (0..n).map(|_| self.f64()).collect()
+    }
+}
+
+fn stats(w: &mut W, s: &SolveStats) {
+    w.u64(s.iterations as u64);
+    w.f64(s.residual);
+    w.u64(s.refactored as u64);
+}
+
+fn read_stats(r: &mut Rd<'_>) -> Result<SolveStats, EngineError> {
+    Ok(SolveStats {
+        iterations: r.u64()? as usize,
+        residual: r.f64()?,
+        refactored: r.u64()? != 0,
+    })
+}
+
+/// Serialise the state.
+pub fn save(sim: &Simulation) -> Vec<u8> {
+    let mut w = W(Vec::with_capacity(64 + sim.parts.len() * 48));
+    w.0.extend_from_slice(MAGIC);
+    let scene = serde_json::to_vec(sim.scene()).expect("a scene serialises");
+    w.bytes(&scene);
+    w.f64(sim.time);
+    w.u64(sim.step);
+    w.u64(sim.next_output);
+    let p = &sim.parts;
+    w.u64(p.n_wall as u64);
+    w.f64s(p.x.iter().flat_map(|x| [x[0], x[1]]).collect::<Vec<_>>().into_iter());
+    w.f64s(p.v.iter().flat_map(|x| [x[0], x[1]]).collect::<Vec<_>>().into_iter());
+    w.f64s(p.p.iter().copied());
+    w.bytes(&p.phase);
+    w.f64s(p.wall_normal.iter().flat_map(|x| [x[0], x[1]]).collect::<Vec<_>>().into_iter());
+    w.bytes(&p.wall_bc.iter().map(|b| *b as u8).collect::<Vec<_>>());
+    let l = &sim.last;
+    w.f64(l.dt);
+    w.u64(l.limiter as u64);
+    stats(&mut w, &l.pressure);
+    stats(&mut w, &l.viscous[0]);
+    stats(&mut w, &l.viscous[1]);
+    w.f64(l.divergence_rms);
+    w.f64(l.divergence_max_dt);
+    w.f64(l.gauge_lambda);
+    w.u64(l.managed.filled as u64);
+    w.u64(l.managed.merged as u64);
+    w.u64(l.fallbacks as u64);
+    let t = &sim.totals;
+    for v in [t.pressure_iterations, t.viscous_iterations, t.pressure_iterations_max, t.filled, t.merged] {
+        w.u64(v);
+    }
+    w.f64s(sim.history.iter().flat_map(|h| [h[0], h[1]]).collect::<Vec<_>>().into_iter());
+    let (fact, count) = sim.solver_state();
+    w.u64(count as u64);
+    match fact {
+        Some(m) => {
+            w.u64(1);
+            w.u64(m.n as u64);
+            w.f64s(m.row_ptr.iter().map(|&x| x as f64));
+            w.f64s(m.col.iter().map(|&x| x as f64));
+            w.f64s(m.val.iter().copied());
+        }
+        None => w.u64(0),
+    }
+    w.0
+}
+
+fn pairs(v: Vec<f64>) -> Vec<[f64; 2]> {
+    v.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
+}
+
+/// Restore a state saved by [`save`].
+pub fn restore(bytes: &[u8]) -> Result<Simulation, EngineError> {
+    let mut r = Rd(bytes);
+    if r.take(8)? != MAGIC {
+        return Err(EngineError::Checkpoint("not a meniscus checkpoint".into()));
+    }
+    let scene: Scene = serde_json::from_slice(r.bytes()?)
+        .map_err(|e| EngineError::Checkpoint(format!("scene: {e}")))?;
+    crate::scene::validate_scene(&scene, &crate::scene::Limits::default())?;
+    let time = r.f64()?;
+    let step = r.u64()?;
+    let next_output = r.u64()?;
+    let n_wall = r.u64()? as usize;
+    let x = pairs(r.f64s()?);
+    let v = pairs(r.f64s()?);
+    let p = r.f64s()?;
+    let phase = r.bytes()?.to_vec();
+    let wall_normal = pairs(r.f64s()?);
+    let wall_bc = r
+        .bytes()?
+        .iter()
+        .map(|b| WallBc::from_u8(*b).ok_or_else(|| EngineError::Checkpoint("wall condition".into())))
+        .collect::<Result<Vec<_>, _>>()?;
+    let n = x.len();
+    if v.len() != n || p.len() != n || phase.len() != n || wall_normal.len() != n_wall || wall_bc.len() != n_wall || n_wall > n {
+        return Err(EngineError::Checkpoint("inconsistent particle arrays".into()));
+    }
+    if phase.iter().any(|&ph| ph as usize >= scene.phases.len()) {
+        return Err(EngineError::Checkpoint("phase index out of range".into()));
+    }
+    let parts = Particles { x, v, p, phase, n_wall, wall_normal, wall_bc };
+    let mut sim = Simulation::with_particles(&scene, parts);
+    sim.time = time;
+    sim.step = step;
+    sim.next_output = next_output;
+    let dt = r.f64()?;
+    let limiter = match r.u64()? {
+        0 => DtLimit::Cfl,
+        1 => DtLimit::Gravity,
+        2 => DtLimit::DtMax,
+        _ => DtLimit::Output,
+    };
+    let pressure = read_stats(&mut r)?;
+    let v0 = read_stats(&mut r)?;
+    let v1 = read_stats(&mut r)?;
+    sim.last = StepInfo {
+        dt,
+        limiter,
+        pressure,
+        viscous: [v0, v1],
+        divergence_rms: r.f64()?,
+        divergence_max_dt: r.f64()?,
+        gauge_lambda: r.f64()?,
+        managed: ManagementStats {
+            filled: r.u64()? as usize,
+            merged: r.u64()? as usize,
+        },
+        fallbacks: r.u64()? as usize,
+    };
+    sim.totals = Totals {
+        pressure_iterations: r.u64()?,
+        viscous_iterations: r.u64()?,
+        pressure_iterations_max: r.u64()?,
+        filled: r.u64()?,
+        merged: r.u64()?,
+    };
+    sim.history = pairs(r.f64s()?);
+    let count = r.u64()? as usize;
+    let factored = if r.u64()? == 1 {
+        let n = r.u64()? as usize;
+        let row_ptr: Vec<usize> = r.f64s()?.into_iter().map(|x| x as usize).collect();
+        let col: Vec<u32> = r.f64s()?.into_iter().map(|x| x as u32).collect();
+        let val = r.f64s()?;
+        if row_ptr.len() != n + 1 || col.len() != val.len() || row_ptr.last() != Some(&col.len()) || col.iter().any(|&c| c as usize >= n) {
+            return Err(EngineError::Checkpoint("inconsistent preconditioner matrix".into()));
+        }
+        Some(Csr { n, row_ptr, col, val })
+    } else {
+        None
+    };
+    sim.restore_solver(factored, count)?;
+    
+    Ok(sim)
+}

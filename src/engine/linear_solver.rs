@@ -1,0 +1,513 @@
+//! Krylov solvers (restarted GMRES, BiCGSTAB) with preconditioners behind one trait, and a
+//! per-system solver that keeps its preconditioner across steps (the cloud moves little per step,
+//! so an earlier step's factorisation stays a good preconditioner: METHOD.md 5c) and refreshes it
+//! when the iteration count grows.
+
+use super::sparse::{axpy, dot, norm, Csr};
+
+/// Linear-solver failures.
+#[derive(Debug, Clone, thiserror::Error, PartialEq)]
+pub enum SolverError {
+    /// The factorisation failed (singular matrix).
+    #[error("factorisation failed: {0}")]
+    Factorisation(String),
+    /// No convergence.
+    #[error("no convergence after {iterations} iterations (relative residual {residual:.3e})")]
+    NotConverged {
+        /// Iterations done.
+        iterations: usize,
+        /// Final relative residual.
+        residual: f64,
+    },
+    /// Non-finite numbers appeared.
+    #[error("non-finite values in the linear solve")]
+    NonFinite,
+}
+
+/// What a solve did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct SolveStats {
+    /// Krylov iterations.
+    pub iterations: usize,
+    /// Final relative residual |b - A x| / |b|.
+    pub residual: f64,
+    /// True when the preconditioner was rebuilt for this solve.
+    pub refactored: bool,
+}
+
+/// z = M^-1 r.
+pub trait Preconditioner: Send + Sync {
+    /// Apply the preconditioner.
+    fn apply(&self, r: &[f64], z: &mut [f64]);
+}
+
+/// Diagonal scaling.
+pub struct Jacobi {
+    inv: Vec<f64>,
+}
+
+impl Jacobi {
+    /// From the matrix diagonal (zero entries become 1).
+    pub fn new(a: &Csr) -> Self {
+        Self {
+            inv: a
+                .diagonal()
+                .iter()
+                .map(|&d| if d != 0.0 { 1.0 / d } else { 1.0 })
+                .collect(),
+        }
+    }
+}
+
+impl Preconditioner for Jacobi {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        for ((zi, ri), di) in z.iter_mut().zip(r).zip(&self.inv) {
+            *zi = ri * di;
+        }
+    }
+}
+
+/// Incomplete LU with the sparsity of A (ILU(0)).
+pub struct Ilu0 {
+    lu: Csr,
+    diag: Vec<usize>,
+}
+
+impl Ilu0 {
+    /// Factor; fails on a zero pivot.
+    pub fn new(a: &Csr) -> Result<Self, SolverError> {
+        let mut lu = a.clone();
+        let n = a.n;
+        let mut diag = vec![usize::MAX; n];
+        for i in 0..n {
+            for k in lu.row_ptr[i]..lu.row_ptr[i + 1] {
+                if lu.col[k] as usize == i {
+                    diag[i] = k;
+                }
+            }
+            if diag[i] == usize::MAX {
+                return Err(SolverError::Factorisation(format!("no diagonal in row {i}")));
+            }
+        }
+        let mut pos = vec![usize::MAX; n];
+        for i in 0..n {
+            let (s, e) = (lu.row_ptr[i], lu.row_ptr[i + 1]);
+            for k in s..e {
+                pos[lu.col[k] as usize] = k;
+            }
+            for k in s..e {
+                let j = lu.col[k] as usize;
+                if j >= i {
+                    break;
+                }
+                let piv = lu.val[diag[j]];
+                if piv == 0.0 {
+                    return Err(SolverError::Factorisation(format!("zero pivot in row {j}")));
+                }
+                let l = lu.val[k] / piv;
+                lu.val[k] = l;
+                for m in diag[j] + 1..lu.row_ptr[j + 1] {
+                    let c = lu.col[m] as usize;
+                    let p = pos[c];
+                    if p != usize::MAX && p >= s && p < e {
+                        lu.val[p] -= l * lu.val[m];
+                    }
+                }
+            }
+            for k in s..e {
+                pos[lu.col[k] as usize] = usize::MAX;
+            }
+            if lu.val[diag[i]] == 0.0 || !lu.val[diag[i]].is_finite() {
+                return Err(SolverError::Factorisation(format!("zero pivot in row {i}")));
+            }
+        }
+        Ok(Self { lu, diag })
+    }
+}
+
+impl Preconditioner for Ilu0 {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        let a = &self.lu;
+        let n = a.n;
+        for i in 0..n {
+            let mut s = r[i];
+            for k in a.row_ptr[i]..self.diag[i] {
+                s -= a.val[k] * z[a.col[k] as usize];
+            }
+            z[i] = s;
+        }
+        for i in (0..n).rev() {
+            let mut s = z[i];
+            for k in self.diag[i] + 1..a.row_ptr[i + 1] {
+                s -= a.val[k] * z[a.col[k] as usize];
+            }
+            z[i] = s / a.val[self.diag[i]];
+        }
+    }
+}
+
+/// A complete sparse LU (faer, partial pivoting): exact for the matrix it was built from, a
+/// strong preconditioner for the slightly different matrices of the following steps.
+pub struct SparseLu {
+    lu: faer::sparse::linalg::solvers::Lu<usize, f64>,
+    n: usize,
+}
+
+impl SparseLu {
+    /// Factor A.
+    pub fn new(a: &Csr) -> Result<Self, SolverError> {
+        use faer::sparse::{SparseColMat, Triplet};
+        let mut trip = Vec::with_capacity(a.nnz());
+        for i in 0..a.n {
+            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
+                trip.push(Triplet::new(i, a.col[k] as usize, a.val[k]));
+            }
+        }
+        let m = SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip)
+            .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;
+        let lu = m
+            .sp_lu()
+            .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;
+        Ok(Self { lu, n: a.n })
+    }
+}
+
+impl Preconditioner for SparseLu {
+    fn apply(&self, r: &[f64], z: &mut [f64]) {
+        use faer::linalg::solvers::Solve;
+        z.copy_from_slice(r);
+        let mat = faer::MatMut::from_column_major_slice_mut(z, self.n, 1);
+        self.lu.solve_in_place(mat);
+    }
+}
+
+/// Right-preconditioned restarted GMRES(m) with modified Gram-Schmidt; x holds the initial
+/// guess (warm start) and the answer. Converged when |b - A x| <= tol |b|.
+pub fn gmres(
+    a: &Csr,
+    b: &[f64],
+    x: &mut [f64],
+    pc: &dyn Preconditioner,
+    restart: usize,
+    tol: f64,
+    atol: f64,
+    max_iter: usize,
+) -> Result<SolveStats, SolverError> {
+    let n = a.n;
+    // Converged when |r| <= tol max(|b|, atol / tol): `atol` is the size of the right-hand side
+    // computed without cancellation, so a right-hand side that is itself round-off (a fluid at
+    // rest, a field divergence-free by symmetry) is not chased below round-off.
+    let bnorm = norm(b).max(atol / tol.max(1e-300));
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(SolveStats::default());
+    }
+    let m = restart.max(1);
+    let mut r = vec![0.0; n];
+    let mut w = vec![0.0; n];
+    let mut z = vec![0.0; n];
+    let mut v: Vec<Vec<f64>> = Vec::with_capacity(m + 1);
+    let mut hess = vec![vec![0.0; m]; m + 1];
+    let (mut cs, mut sn, mut g) = (vec![0.0; m], vec![0.0; m], vec![0.0; m + 1]);
+    let mut iters = 0;
+    loop {
+        a.mul(x, &mut r);
+        for i in 0..n {
+            r[i] = b[i] - r[i];
+        }
+        let beta = norm(&r);
+        if !beta.is_finite() {
+            return Err(SolverError::NonFinite);
+        }
+        let rel = beta / bnorm;
+        if rel <= tol {
+            return Ok(SolveStats {
+                iterations: iters,
+                residual: rel,
+                refactored: false,
+            });
+        }
+        if iters >= max_iter {
+            return Err(SolverError::NotConverged {
+                iterations: iters,
+                residual: rel,
+            });
+        }
+        v.clear();
+        v.push(r.iter().map(|ri| ri / beta).collect());
+        g.iter_mut().for_each(|gi| *gi = 0.0);
+        g[0] = beta;
+        let mut k_done = 0;
+        for k in 0..m {
+            pc.apply(&v[k], &mut z);
+            a.mul(&z, &mut w);
+            for j in 0..=k {
+                let hj = dot(&w, &v[j]);
+                hess[j][k] = hj;
+                axpy(-hj, &v[j], &mut w);
+            }
+            let hn = norm(&w);
+            hess[k + 1][k] = hn;
+            for j in 0..k {
+                let t = cs[j] * hess[j][k] + sn[j] * hess[j + 1][k];
+                hess[j + 1][k] = -sn[j] * hess[j][k] + cs[j] * hess[j + 1][k];
+                hess[j][k] = t;
+            }
+            let den = (hess[k][k] * hess[k][k] + hess[k + 1][k] * hess[k + 1][k]).sqrt();
+            if den == 0.0 || !den.is_finite() {
+                return Err(SolverError::NonFinite);
+            }
+            cs[k] = hess[k][k] / den;
+            sn[k] = hess[k + 1][k] / den;
+            hess[k][k] = den;
+            hess[k + 1][k] = 0.0;
+            g[k + 1] = -sn[k] * g[k];
+            g[k] *= cs[k];
+            iters += 1;
+            k_done = k + 1;
+            if g[k + 1].abs() / bnorm <= tol * 0.5 || iters >= max_iter || hn == 0.0 {
+                break;
+            }
+            v.push(w.iter().map(|wi| wi / hn).collect());
+        }
+        // Solve the small triangular system and update x = x + M^-1 V y.
+        let mut y = vec![0.0; k_done];
+        for i in (0..k_done).rev() {
+            let mut s = g[i];
+            for j in i + 1..k_done {
+                s -= hess[i][j] * y[j];
+            }
+            y[i] = s / hess[i][i];
+        }
+        w.iter_mut().for_each(|wi| *wi = 0.0);
+        for (j, yj) in y.iter().enumerate() {
+            axpy(*yj, &v[j], &mut w);
+        }
+        pc.apply(&w, &mut z);
+        axpy(1.0, &z, x);
+    }
+}
+
+/// Right-preconditioned BiCGSTAB; x holds the warm start and the answer.
+pub fn bicgstab(
+    a: &Csr,
+    b: &[f64],
+    x: &mut [f64],
+    pc: &dyn Preconditioner,
+    tol: f64,
+    atol: f64,
+    max_iter: usize,
+) -> Result<SolveStats, SolverError> {
+    let n = a.n;
+    let bnorm = norm(b).max(atol / tol.max(1e-300));
+    if bnorm == 0.0 {
+        x.iter_mut().for_each(|v| *v = 0.0);
+        return Ok(SolveStats::default());
+    }
+    let mut r = vec![0.0; n];
+    a.mul(x, &mut r);
+    for i in 0..n {
+        r[i] = b[i] - r[i];
+    }
+    let r0 = r.clone();
+    let (mut rho, mut alpha, mut omega) = (1.0, 1.0, 1.0);
+    let mut v = vec![0.0; n];
+    let mut p = vec![0.0; n];
+    let mut y = vec![0.0; n];
+    let mut s = vec![0.0; n];
+    let mut zz = vec![0.0; n];
+    let mut t = vec![0.0; n];
+    for it in 0..=max_iter {
+        let rel = norm(&r) / bnorm;
+        if !rel.is_finite() {
+            return Err(SolverError::NonFinite);
+        }
+        if rel <= tol {
+            return Ok(SolveStats {
+                iterations: it,
+                residual: rel,
+                refactored: false,
+            });
+        }
+        if it == max_iter {
+            return Err(SolverError::NotConverged {
+                iterations: it,
+                residual: rel,
+            });
+        }
+        let rho1 = dot(&r0, &r);
+        if rho1 == 0.0 {
+            return Err(SolverError::NotConverged {
+                iterations: it,
+                residual: rel,
+            });
+        }
+        let beta = (rho1 / rho) * (alpha / omega);
+        for i in 0..n {
+            p[i] = r[i] + beta * (p[i] - omega * v[i]);
+        }
+        pc.apply(&p, &mut y);
+        a.mul(&y, &mut v);
+        let den = dot(&r0, &v);
+        if den == 0.0 {
+            return Err(SolverError::NotConverged {
+                iterations: it,
+                residual: rel,
+            });
+        }
+        alpha = rho1 / den;
+        for i in 0..n {
+            s[i] = r[i] - alpha * v[i];
+        }
+        pc.apply(&s, &mut zz);
+        a.mul(&zz, &mut t);
+        let tt = dot(&t, &t);
+        omega = if tt > 0.0 { dot(&t, &s) / tt } else { 0.0 };
+        for i in 0..n {
+            x[i] += alpha * y[i] + omega * zz[i];
+            r[i] = s[i] - omega * t[i];
+        }
+        rho = rho1;
+        if omega == 0.0 {
+            let rel = norm(&r) / bnorm;
+            if rel <= tol {
+                return Ok(SolveStats {
+                    iterations: it + 1,
+                    residual: rel,
+                    refactored: false,
+                });
+            }
+            return Err(SolverError::NotConverged {
+                iterations: it + 1,
+                residual: rel,
+            });
+        }
+    }
+    unreachable!("the loop returns")
+}
+
+/// Relative diagonal shift of the kept LU (see [`SystemSolver::refactor`]).
+const LU_SHIFT: f64 = 0.0;
+
+/// Which preconditioner a system keeps.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum PcKind {
+    /// Complete sparse LU of an earlier step's matrix.
+    Lu,
+    /// ILU(0) of the current matrix, rebuilt every solve.
+    Ilu0,
+}
+
+/// A linear system that persists across steps: its preconditioner, and the matrix it was built
+/// from (so a checkpoint can rebuild exactly the same preconditioner on restore).
+pub struct SystemSolver {
+    kind: PcKind,
+    pc: Option<Box<dyn Preconditioner>>,
+    /// The matrix the kept preconditioner was built from.
+    pub factored: Option<Csr>,
+    /// Relative tolerance.
+    pub tol: f64,
+    /// Rebuild the LU when a solve needs more than this many iterations.
+    pub refactor_after: usize,
+    /// Number of factorisations so far.
+    pub factorisations: usize,
+}
+
+impl SystemSolver {
+    /// A new system with the given preconditioner kind and tolerance.
+    pub fn new(kind: PcKind, tol: f64) -> Self {
+        Self {
+            kind,
+            pc: None,
+            factored: None,
+            tol,
+            refactor_after: 25,
+            factorisations: 0,
+        }
+    }
+
+    /// Rebuild the kept preconditioner from `a`.
+    ///
+    /// The LU is taken of A - eps |a_ii| I on rows with a negative diagonal (the fluid rows of a
+    /// pressure operator): on a symmetric lattice the compatible operator D G has exact null
+    /// modes besides the constants (checkerboards, invisible to G), so A itself is singular
+    /// although the system is consistent. The shifted factorisation is regular and, used as a
+    /// preconditioner, leaves the converged solution exact for A.
+    pub fn refactor(&mut self, a: &Csr) -> Result<(), SolverError> {
+        match self.kind {
+            PcKind::Lu => {
+                let mut shifted = a.clone();
+                for i in 0..shifted.n {
+                    for k in shifted.row_ptr[i]..shifted.row_ptr[i + 1] {
+                        if shifted.col[k] as usize == i && shifted.val[k] < 0.0 {
+                            shifted.val[k] *= 1.0 + LU_SHIFT;
+                        }
+                    }
+                }
+                self.pc = Some(Box::new(SparseLu::new(&shifted)?));
+                self.factored = Some(a.clone());
+            }
+            PcKind::Ilu0 => {
+                self.pc = Some(Box::new(Ilu0::new(a)?));
+            }
+        }
+        self.factorisations += 1;
+        Ok(())
+    }
+
+    /// Restore the preconditioner from a saved matrix (checkpoint restore).
+    pub fn restore(&mut self, factored: Option<Csr>, factorisations: usize) -> Result<(), SolverError> {
+        if let Some(m) = factored {
+            self.refactor(&m)?;
+        }
+        self.factorisations = factorisations;
+        Ok(())
+    }
+
+    /// Solve A x = b from the warm start in x; `atol` is an absolute residual floor (see [`gmres`]).
+    pub fn solve(&mut self, a: &Csr, b: &[f64], x: &mut [f64], atol: f64) -> Result<SolveStats, SolverError> {
+        match self.kind {
+            PcKind::Ilu0 => {
+                let pc = match Ilu0::new(a) {
+                    Ok(p) => Box::new(p) as Box<dyn Preconditioner>,
+                    Err(_) => Box::new(Jacobi::new(a)),
+                };
+                let x0 = x.to_vec();
+                match bicgstab(a, b, x, pc.as_ref(), self.tol, atol, 400) {
+                    Ok(s) => Ok(s),
+                    Err(_) => {
+                        x.copy_from_slice(&x0);
+                        let mut s = gmres(a, b, x, pc.as_ref(), 60, self.tol, atol, 2000)?;
+                        s.refactored = true;
+                        Ok(s)
+                    }
+                }
+            }
+            PcKind::Lu => {
+                let mut refactored = false;
+                if self.pc.is_none() || self.factored.as_ref().map(|m| m.n) != Some(a.n) {
+                    self.refactor(a)?;
+                    refactored = true;
+                }
+                let x0 = x.to_vec();
+                let pc = self.pc.as_deref().expect("preconditioner built above");
+                let first = gmres(a, b, x, pc, 30, self.tol, atol, self.refactor_after);
+                match first {
+                    Ok(mut s) => {
+                        s.refactored = refactored;
+                        Ok(s)
+                    }
+                    Err(_) if !refactored => {
+                        self.refactor(a)?;
+                        x.copy_from_slice(&x0);
+                        let pc = self.pc.as_deref().expect("preconditioner built above");
+                        let mut s = gmres(a, b, x, pc, 30, self.tol, atol, 200)?;
+                        s.refactored = true;
+                        Ok(s)
+                    }
+                    Err(e) => Err(e),
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,197 @@
+//! Running a simulation to its end time: output records at fixed simulated times, progress and
+//! cancellation between steps through an [`Observer`], and the run summary.
+
+use std::time::Instant;
+
+use serde::Serialize;
+
+use super::diagnostics::{record, CaseValues, Record};
+use super::{EngineError, Simulation};
+
+/// How a run ended.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum Status {
+    /// Reached the end time.
+    Completed,
+    /// A guard tripped.
+    Diverged,
+    /// Stopped on request.
+    Cancelled,
+    /// Could not run (e.g. an output could not be written).
+    Failed,
+}
+
+impl Status {
+    /// The status word.
+    pub fn as_str(&self) -> &'static str {
+        match self {
+            Status::Completed => "completed",
+            Status::Diverged => "diverged",
+            Status::Cancelled => "cancelled",
+            Status::Failed => "failed",
+        }
+    }
+}
+
+/// What an observer tells the loop.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Control {
+    /// Go on.
+    Continue,
+    /// Stop now (cancelled).
+    Stop,
+}
+
+/// Receives what a run produces.
+pub trait Observer {
+    /// An output record (at t = 0 and every output interval); the state is the one recorded.
+    fn output(&mut self, sim: &Simulation, index: u64, record: &Record) -> Result<(), String>;
+    /// After every step: progress and cancellation.
+    fn step(&mut self, _sim: &Simulation) -> Control {
+        Control::Continue
+    }
+}
+
+/// The run summary (`summary.json`).
+#[derive(Debug, Clone, Serialize)]
+pub struct Summary {
+    /// Scene name.
+    pub name: String,
+    /// How it ended.
+    pub status: Status,
+    /// Why, when not completed.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// Steps taken.
+    pub steps: u64,
+    /// Simulated time reached (s).
+    pub time: f64,
+    /// Wall-clock seconds.
+    pub wall_seconds: f64,
+    /// CPU seconds of the process (user + system) during the run, where the OS reports it.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub cpu_seconds: Option<f64>,
+    /// Fluid particles at the end.
+    pub particles: usize,
+    /// Wall particles.
+    pub wall_particles: usize,
+    /// Pipeline stages that ran.
+    pub stages: Vec<&'static str>,
+    /// Seconds per stage.
+    pub stage_seconds: serde_json::Map<String, serde_json::Value>,
+    /// Pressure discretisation.
+    pub pressure_scheme: &'static str,
+    /// Solver totals.
+    pub solver: serde_json::Value,
+    /// Final diagnostics.
+    #[serde(rename = "final")]
+    pub final_: Record,
+    /// Exact values of a validation case.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub analytic: Option<Record>,
+    /// Relative errors against them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub errors: Option<Record>,
+}
+
+/// CPU seconds of this process (Linux /proc; None elsewhere).
+pub fn process_cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/self/stat").ok()?;
+    let after = stat.rsplit_once(')')?.1;
+    let f: Vec<&str> = after.split_whitespace().collect();
+    let ut: f64 = f.get(11)?.parse().ok()?;
+    let st: f64 = f.get(12)?.parse().ok()?;
+    Some((ut + st) / 100.0)
+}
+
+/// Run `sim` from its current state to the end time.
+pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
+    let t0 = Instant::now();
+    let cpu0 = process_cpu_seconds();
+    let mut status = Status::Completed;
+    let mut reason = None;
+    let mut last: Option<(Record, CaseValues)> = None;
+    fn emit(sim: &mut Simulation, obs: &mut dyn Observer, last: &mut Option<(Record, CaseValues)>) -> Result<(), String> {
+        let (rec, cv) = record(sim);
+        let k = sim.next_output;
+        obs.output(sim, k, &rec)?;
+        sim.next_output += 1;
+        *last = Some((rec, cv));
+        Ok(())
+    }
+    if sim.next_output == 0 {
+        if let Err(e) = emit(sim, obs, &mut last) {
+            status = Status::Failed;
+            reason = Some(e);
+        }
+    }
+    while status == Status::Completed && !sim.finished() {
+        match sim.step() {
+            Ok(_) => {}
+            Err(e) => {
+                status = match e {
+                    EngineError::Diverged { .. } => Status::Diverged,
+                    _ => Status::Failed,
+                };
+                reason = Some(e.to_string());
+                break;
+            }
+        }
+        let t_out = sim.output_time(sim.next_output);
+        if sim.time >= t_out * (1.0 - 1e-12) || sim.finished() {
+            if let Err(e) = emit(sim, obs, &mut last) {
+                status = Status::Failed;
+                reason = Some(e);
+                break;
+            }
+        }
+        if obs.step(sim) == Control::Stop {
+            status = Status::Cancelled;
+            reason = Some("cancelled on request".into());
+            break;
+        }
+    }
+    let (final_, cv) = match last {
+        Some((r, cv)) if status == Status::Completed => (r, cv),
+        _ => record(sim),
+    };
+    let cpu = match (cpu0, process_cpu_seconds()) {
+        (Some(a), Some(b)) => Some(b - a),
+        _ => None,
+    };
+    let mut stage_seconds = serde_json::Map::new();
+    for (k, v) in sim.stage_seconds() {
+        stage_seconds.insert(k.to_string(), serde_json::json!(v));
+    }
+    let has_case = sim.scene().case.is_some();
+    Summary {
+        name: sim.scene().name.clone(),
+        status,
+        reason,
+        steps: sim.step,
+        time: sim.time,
+        wall_seconds: t0.elapsed().as_secs_f64(),
+        cpu_seconds: cpu,
+        particles: sim.parts.n_fluid(),
+        wall_particles: sim.parts.n_wall,
+        stages: sim.stages().to_vec(),
+        stage_seconds,
+        pressure_scheme: match sim.scene().scheme.pressure {
+            crate::scene::PressureScheme::Compatible => "compatible",
+            crate::scene::PressureScheme::Classic => "classic",
+        },
+        solver: serde_json::json!({
+            "pressure_iterations_total": sim.totals.pressure_iterations,
+            "pressure_iterations_max": sim.totals.pressure_iterations_max,
+            "pressure_iterations_mean": sim.totals.pressure_iterations as f64 / sim.step.max(1) as f64,
+            "pressure_factorisations": sim.factorisations(),
+            "viscous_iterations_total": sim.totals.viscous_iterations,
+            "particles_filled": sim.totals.filled,
+            "particles_merged": sim.totals.merged,
+        }),
+        final_,
+        analytic: has_case.then_some(cv.analytic),
+        errors: has_case.then_some(cv.errors),
+    }
+}

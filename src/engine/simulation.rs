@@ -1,0 +1,641 @@
+//! One simulation: the state and the projection step (METHOD.md 4), as a pipeline of stages
+//! that a scene switches on or off. A scene without gravity has no gravity term, one without
+//! viscosity no viscous solve, one with a single phase no interface work, one without walls no
+//! wall rows; `stages` lists what runs.
+
+use std::time::Instant;
+
+use rayon::prelude::*;
+
+use crate::scene::{PressureScheme, Scene};
+
+use super::domain::{Box2, Vec2};
+use super::least_squares::{FitQuality, Stencils};
+use super::linear_solver::{PcKind, SolveStats, SystemSolver};
+use super::management::{manage, ManagementStats};
+use super::neighbours::Neighbours;
+use super::particles::{domain_of, initial_particles, lattice_spacing, Particles, WallBc};
+use super::pressure::{self, classic::Classic, compatible::Compatible, PressureEquation, PressureInput, Projector};
+use super::sparse::Csr;
+use super::timestep::{choose_dt, DtLimit};
+use super::viscous::{Viscous, ViscousInput};
+use super::EngineError;
+
+/// Names of the pipeline stages.
+pub mod stage {
+    /// Neighbour search.
+    pub const NEIGHBOURS: &str = "neighbours";
+    /// Least-squares stencils.
+    pub const STENCILS: &str = "stencils";
+    /// Particle management (hole filling, merging).
+    pub const MANAGEMENT: &str = "particle_management";
+    /// Interface quantities of a multiphase scene (one-fluid density and viscosity averaging).
+    pub const INTERFACE: &str = "interface";
+    /// Implicit viscous predictor.
+    pub const VISCOUS: &str = "viscous";
+    /// Gravity term.
+    pub const GRAVITY: &str = "gravity";
+    /// Wall particles and their rows.
+    pub const WALLS: &str = "walls";
+    /// Pressure equation.
+    pub const PRESSURE: &str = "pressure";
+    /// Velocity correction.
+    pub const CORRECTION: &str = "correction";
+    /// Particle motion.
+    pub const MOTION: &str = "motion";
+}
+
+/// What the last step did.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct StepInfo {
+    /// Time step (s).
+    pub dt: f64,
+    /// The limit that set dt.
+    pub limiter: DtLimit,
+    /// Pressure solve.
+    pub pressure: SolveStats,
+    /// Viscous solves (x, y).
+    pub viscous: [SolveStats; 2],
+    /// RMS of the LS divergence of the corrected velocity over fluid particles (1/s).
+    pub divergence_rms: f64,
+    /// max |D v| dt over fluid particles.
+    pub divergence_max_dt: f64,
+    /// Gauge multiplier lambda of the bordered pressure system.
+    pub gauge_lambda: f64,
+    /// Particle management of this step.
+    pub managed: ManagementStats,
+    /// Fluid particles whose fit fell back to first order.
+    pub fallbacks: usize,
+}
+
+/// Running totals.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct Totals {
+    /// Pressure iterations.
+    pub pressure_iterations: u64,
+    /// Viscous iterations.
+    pub viscous_iterations: u64,
+    /// Largest pressure iteration count of a step.
+    pub pressure_iterations_max: u64,
+    /// Particles created in holes.
+    pub filled: u64,
+    /// Pairs merged.
+    pub merged: u64,
+}
+
+/// The whole simulation state.
+pub struct Simulation {
+    scene: Scene,
+    /// The box.
+    pub domain: Box2,
+    /// Neighbour radius h (m).
+    pub h: f64,
+    /// Lattice spacing (m), the smaller of the two axes.
+    pub dx: f64,
+    /// Particles.
+    pub parts: Particles,
+    /// Simulated time (s).
+    pub time: f64,
+    /// Steps done.
+    pub step: u64,
+    /// Last step.
+    pub last: StepInfo,
+    /// Totals.
+    pub totals: Totals,
+    /// Index of the next output record (record k is at k * interval).
+    pub next_output: u64,
+    /// A validation case's time series (e.g. the Taylor-Green amplitude), kept for fits.
+    pub history: Vec<[f64; 2]>,
+    phase_rho: Vec<f64>,
+    phase_mu: Vec<f64>,
+    gravity: Option<Vec2>,
+    multiphase: bool,
+    viscous_on: bool,
+    management_on: bool,
+    stages: Vec<&'static str>,
+    stage_seconds: Vec<f64>,
+    // Step work arrays, reused.
+    nb: Neighbours,
+    st: Stencils,
+    lists_valid: bool,
+    /// Density per particle (kg/m^3) of the last step.
+    pub rho: Vec<f64>,
+    mu: Vec<f64>,
+    grad_mu: Vec<Vec2>,
+    vrhs: Vec<Vec2>,
+    vstar: Vec<Vec2>,
+    source: Vec<Vec2>,
+    projector: Vec<Projector>,
+    grad_p: Vec<Vec2>,
+    div: Vec<f64>,
+    pressure_eq: Box<dyn PressureEquation>,
+    pressure_solver: SystemSolver,
+    pa: Csr,
+    pb: Vec<f64>,
+    psol: Vec<f64>,
+    viscous: Option<Viscous>,
+}
+
+impl Simulation {
+    /// Build the initial state of a validated scene.
+    pub fn new(scene: &Scene) -> Result<Self, EngineError> {
+        crate::scene::validate_scene(scene, &crate::scene::Limits::default())?;
+        let parts = initial_particles(scene);
+        let mut sim = Self::with_particles(scene, parts);
+        if sim.gravity.is_some() {
+            sim.ensure_lists();
+            sim.material();
+            sim.initial_pressure()?;
+        }
+        Ok(sim)
+    }
+
+    /// Build around given particles (initial or restored).
+    pub(crate) fn with_particles(scene: &Scene, parts: Particles) -> Self {
+        let domain = domain_of(scene);
+        let sp = lattice_spacing(scene);
+        let dx = sp[0].min(sp[1]);
+        let h = scene.smoothing_factor * dx;
+        let phase_rho: Vec<f64> = scene.phases.iter().map(|p| p.density).collect();
+        let phase_mu: Vec<f64> = scene.phases.iter().map(|p| p.viscosity).collect();
+        let gravity = scene.gravity_vector();
+        let multiphase = scene.is_multiphase();
+        let viscous_on = phase_mu.iter().any(|&m| m > 0.0);
+        let management_on = scene.scheme.particle_management;
+        let walls = parts.n_wall > 0;
+        let mut stages = vec![stage::NEIGHBOURS, stage::STENCILS];
+        if management_on {
+            stages.push(stage::MANAGEMENT);
+        }
+        if multiphase {
+            stages.push(stage::INTERFACE);
+        }
+        if viscous_on {
+            stages.push(stage::VISCOUS);
+        }
+        if gravity.is_some() {
+            stages.push(stage::GRAVITY);
+        }
+        if walls {
+            stages.push(stage::WALLS);
+        }
+        stages.extend([stage::PRESSURE, stage::CORRECTION, stage::MOTION]);
+        let tol = scene.scheme.solver_tolerance.unwrap_or(1e-10);
+        let pressure_eq: Box<dyn PressureEquation> = match scene.scheme.pressure {
+            PressureScheme::Compatible => Box::new(Compatible),
+            PressureScheme::Classic => Box::new(Classic),
+        };
+        let nst = stages.len();
+        Self {
+            scene: scene.clone(),
+            domain,
+            h,
+            dx,
+            parts,
+            time: 0.0,
+            step: 0,
+            last: StepInfo::default(),
+            totals: Totals::default(),
+            next_output: 0,
+            history: Vec::new(),
+            phase_rho,
+            phase_mu,
+            gravity,
+            multiphase,
+            viscous_on,
+            management_on,
+            stages,
+            stage_seconds: vec![0.0; nst],
+            nb: Neighbours::default(),
+            st: Stencils::default(),
+            lists_valid: false,
+            rho: Vec::new(),
+            mu: Vec::new(),
+            grad_mu: Vec::new(),
+            vrhs: Vec::new(),
+            vstar: Vec::new(),
+            source: Vec::new(),
+            projector: Vec::new(),
+            grad_p: Vec::new(),
+            div: Vec::new(),
+            pressure_eq,
+            pressure_solver: SystemSolver::new(PcKind::Lu, tol),
+            pa: Csr::default(),
+            pb: Vec::new(),
+            psol: Vec::new(),
+            viscous: viscous_on.then(|| Viscous::new(tol)),
+        }
+    }
+
+    /// The scene.
+    pub fn scene(&self) -> &Scene {
+        &self.scene
+    }
+
+    /// Stages this scene runs, in order.
+    pub fn stages(&self) -> &[&'static str] {
+        &self.stages
+    }
+
+    /// Seconds spent per stage so far, aligned with [`Self::stages`].
+    pub fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
+        self.stages
+            .iter()
+            .copied()
+            .zip(self.stage_seconds.iter().copied())
+            .collect()
+    }
+
+    /// True when the scene has more than one phase present.
+    pub fn is_multiphase(&self) -> bool {
+        self.multiphase
+    }
+
+    /// Fraction of the run done (0..1).
+    pub fn progress(&self) -> f64 {
+        (self.time / self.scene.time.end).clamp(0.0, 1.0)
+    }
+
+    /// True when the end time is reached.
+    pub fn finished(&self) -> bool {
+        self.time >= self.scene.time.end * (1.0 - 1e-12)
+    }
+
+    /// Time of output record k.
+    pub fn output_time(&self, k: u64) -> f64 {
+        (k as f64 * self.scene.output_interval()).min(self.scene.time.end)
+    }
+
+    /// Neighbour lists of the current cloud (rebuilt if the particles moved).
+    pub fn neighbours(&mut self) -> (&Neighbours, &Stencils) {
+        self.ensure_lists();
+        (&self.nb, &self.st)
+    }
+
+    fn timed<T>(&mut self, name: &'static str, f: impl FnOnce(&mut Self) -> T) -> T {
+        let t0 = Instant::now();
+        let r = f(self);
+        if let Some(k) = self.stages.iter().position(|s| *s == name) {
+            self.stage_seconds[k] += t0.elapsed().as_secs_f64();
+        }
+        r
+    }
+
+    fn ensure_lists(&mut self) {
+        if self.lists_valid {
+            return;
+        }
+        let h = self.h;
+        self.timed(stage::NEIGHBOURS, |s| s.nb.build(&s.domain, &s.parts.x, h));
+        self.timed(stage::STENCILS, |s| s.st.build(&s.nb, h));
+        self.lists_valid = true;
+    }
+
+    /// Densities and viscosities per particle (one-fluid Shepard average over fluid neighbours
+    /// near an interface, METHOD.md 1; the phase values elsewhere).
+    fn material(&mut self) {
+        let n = self.parts.len();
+        self.rho.resize(n, 0.0);
+        self.mu.resize(n, 0.0);
+        if !self.multiphase {
+            let (r, m) = (self.phase_rho[0], self.phase_mu[0]);
+            self.rho.iter_mut().for_each(|x| *x = r);
+            self.mu.iter_mut().for_each(|x| *x = m);
+            return;
+        }
+        let (nb, st, parts) = (&self.nb, &self.st, &self.parts);
+        let (prho, pmu) = (&self.phase_rho, &self.phase_mu);
+        self.rho
+            .par_iter_mut()
+            .zip(self.mu.par_iter_mut())
+            .enumerate()
+            .for_each(|(i, (r, m))| {
+                let (mut sw, mut sr, mut sm) = (0.0, 0.0, 0.0);
+                for e in nb.range(i) {
+                    let j = nb.index[e] as usize;
+                    if parts.is_wall(j) {
+                        continue;
+                    }
+                    let w = st.weight[e];
+                    let ph = parts.phase[j] as usize;
+                    sw += w;
+                    sr += w * prho[ph];
+                    sm += w * pmu[ph];
+                }
+                if sw > 0.0 {
+                    *r = sr / sw;
+                    *m = sm / sw;
+                } else {
+                    *r = prho[0];
+                    *m = pmu[0];
+                }
+            });
+        self.grad_mu.resize(n, [0.0; 2]);
+        self.st.gradient(&self.nb, &self.mu, &mut self.grad_mu);
+    }
+
+    /// Advance one time step.
+    pub fn step(&mut self) -> Result<StepInfo, EngineError> {
+        self.ensure_lists();
+        let mut info = StepInfo::default();
+        if self.management_on {
+            let clearance = 0.5 * self.dx;
+            let h = self.h;
+            let m = self.timed(stage::MANAGEMENT, |s| manage(&mut s.parts, &s.nb, &s.st, &s.domain, h, clearance));
+            if m.filled + m.merged > 0 {
+                self.lists_valid = false;
+                self.ensure_lists();
+                self.totals.filled += m.filled as u64;
+                self.totals.merged += m.merged as u64;
+            }
+            info.managed = m;
+        }
+        let n = self.parts.len();
+        let nw = self.parts.n_wall;
+        // A fluid particle without a usable fit means the cloud broke up.
+        for i in nw..n {
+            match self.st.quality[i] {
+                FitQuality::Second => {}
+                FitQuality::First => info.fallbacks += 1,
+                FitQuality::Isolated => {
+                    return Err(self.diverged(
+                        "isolated_particle",
+                        format!("a fluid particle has {} neighbours: the cloud broke up", self.nb.range(i).len()),
+                        Some(self.parts.x[i]),
+                    ))
+                }
+            }
+        }
+        if self.multiphase {
+            self.timed(stage::INTERFACE, |s| s.material());
+        } else {
+            self.material();
+        }
+        // Time step.
+        let vmax = self.parts.v[nw..]
+            .iter()
+            .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
+            .fold(0.0, f64::max);
+        let t_out = self.output_time(self.next_output);
+        let (dt, limiter) = choose_dt(&self.scene, self.h, vmax, self.gravity, self.time, t_out);
+        info.dt = dt;
+        info.limiter = limiter;
+        // Velocity projectors.
+        self.projector.resize(n, [1.0, 0.0, 0.0, 1.0]);
+        self.fill_projectors();
+        // Incremental pressure correction: the predictor carries the old pressure gradient, so a
+        // discrete equilibrium (G p = rho g) stays one and no-slip walls do not leave a splitting
+        // error in the boundary layer; the projection then solves for the new pressure.
+        let g = self.gravity.unwrap_or([0.0, 0.0]);
+        self.vrhs.resize(n, [0.0; 2]);
+        self.source.resize(n, [0.0; 2]);
+        self.grad_p.resize(n, [0.0; 2]);
+        self.st.gradient(&self.nb, &self.parts.p, &mut self.grad_p);
+        {
+            let (parts, rho, gp) = (&self.parts, &self.rho, &self.grad_p);
+            let lag = self.multiphase && self.viscous_on;
+            let (nb, st, gmu) = (&self.nb, &self.st, &self.grad_mu);
+            self.vrhs.par_iter_mut().enumerate().for_each(|(i, r)| {
+                let v = parts.v[i];
+                let f = dt / rho[i];
+                *r = [v[0] + dt * g[0] - f * gp[i][0], v[1] + dt * g[1] - f * gp[i][1]];
+                if lag && !parts.is_wall(i) {
+                    // (dt/rho) grad mu . d_c v^n, from the LS gradient of v^n.
+                    let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
+                    for e in nb.range(i) {
+                        let vj = parts.v[nb.index[e] as usize];
+                        let c = &st.coef[e];
+                        gu[0] += c[1] * vj[0];
+                        gu[1] += c[2] * vj[0];
+                        gv[0] += c[1] * vj[1];
+                        gv[1] += c[2] * vj[1];
+                    }
+                    let f = dt / rho[i];
+                    let gm = gmu[i];
+                    r[0] += f * (gm[0] * gu[0] + gm[1] * gv[0]);
+                    r[1] += f * (gm[0] * gu[1] + gm[1] * gv[1]);
+                }
+            });
+            self.source
+                .par_iter_mut()
+                .enumerate()
+                .for_each(|(i, s)| *s = [rho[i] * g[0], rho[i] * g[1]]);
+        }
+        // Predictor.
+        self.vstar.resize(n, [0.0; 2]);
+        if let Some(visc) = self.viscous.as_mut() {
+            let t0 = Instant::now();
+            let inp = ViscousInput {
+                nb: &self.nb,
+                st: &self.st,
+                parts: &self.parts,
+                rho: &self.rho,
+                mu: &self.mu,
+                grad_mu: self.multiphase.then_some(&self.grad_mu[..]),
+                rhs: &self.vrhs,
+                dt,
+            };
+            let res = visc.solve(&inp, &mut self.vstar);
+            if let Some(k) = self.stages.iter().position(|s| *s == stage::VISCOUS) {
+                self.stage_seconds[k] += t0.elapsed().as_secs_f64();
+            }
+            match res {
+                Ok(s) => info.viscous = s,
+                Err(e) => return Err(self.diverged("viscous_solver", e.to_string(), None)),
+            }
+        } else {
+            for i in 0..n {
+                let s = self.projector[i];
+                let r = self.vrhs[i];
+                self.vstar[i] = [s[0] * r[0] + s[1] * r[1], s[2] * r[0] + s[3] * r[1]];
+            }
+        }
+        // v** = v* + dt S G p^n / rho: the projection then yields p^{n+1} itself.
+        for i in 0..n {
+            let (s, gp, f) = (self.projector[i], self.grad_p[i], dt / self.rho[i]);
+            self.vstar[i][0] += f * (s[0] * gp[0] + s[1] * gp[1]);
+            self.vstar[i][1] += f * (s[2] * gp[0] + s[3] * gp[1]);
+        }
+        // Pressure.
+        let t0 = Instant::now();
+        let pres = {
+            let inp = PressureInput {
+                nb: &self.nb,
+                st: &self.st,
+                parts: &self.parts,
+                rho: &self.rho,
+                dt,
+                vstar: &self.vstar,
+                source: &self.source,
+                projector: &self.projector,
+            };
+            pressure::assemble_bordered(self.pressure_eq.as_ref(), &inp, &mut self.pa, &mut self.pb);
+            let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
+            self.psol.clear();
+            self.psol.extend_from_slice(&self.parts.p);
+            self.psol.push(self.last.gauge_lambda);
+            self.pressure_solver.solve(&self.pa, &self.pb, &mut self.psol, atol)
+        };
+        if let Some(k) = self.stages.iter().position(|s| *s == stage::PRESSURE) {
+            self.stage_seconds[k] += t0.elapsed().as_secs_f64();
+        }
+        match pres {
+            Ok(s) => info.pressure = s,
+            Err(e) => return Err(self.diverged("pressure_solver", e.to_string(), None)),
+        }
+        info.gauge_lambda = self.psol[n];
+        self.parts.p.copy_from_slice(&self.psol[..n]);
+        // Correction.
+        let t0 = Instant::now();
+        {
+            self.grad_p.resize(n, [0.0; 2]);
+            // The correction reads v* only; move v out so the input can borrow the particles.
+            let mut v = std::mem::take(&mut self.parts.v);
+            let inp = PressureInput {
+                nb: &self.nb,
+                st: &self.st,
+                parts: &self.parts,
+                rho: &self.rho,
+                dt,
+                vstar: &self.vstar,
+                source: &self.source,
+                projector: &self.projector,
+            };
+            pressure::correct(&inp, &self.psol[..n], &mut self.grad_p, &mut v);
+            self.parts.v = v;
+            self.div.resize(n, 0.0);
+            self.st.divergence(&self.nb, &self.parts.v, &mut self.div);
+            let fl = &self.div[nw..];
+            let ss: f64 = fl.iter().map(|d| d * d).sum();
+            info.divergence_rms = (ss / fl.len().max(1) as f64).sqrt();
+            info.divergence_max_dt = fl.iter().fold(0.0f64, |m, d| m.max(d.abs())) * dt;
+        }
+        if let Some(k) = self.stages.iter().position(|s| *s == stage::CORRECTION) {
+            self.stage_seconds[k] += t0.elapsed().as_secs_f64();
+        }
+        // Guard: non-finite fields.
+        if let Some(i) = (0..n).find(|&i| {
+            let v = self.parts.v[i];
+            !(v[0].is_finite() && v[1].is_finite() && self.parts.p[i].is_finite())
+        }) {
+            let x = self.parts.x[i];
+            return Err(self.diverged("non_finite", "velocity or pressure is not finite".into(), Some(x)));
+        }
+        // Motion.
+        let t0 = Instant::now();
+        let dom = self.domain;
+        {
+            let (x, v) = (&mut self.parts.x, &self.parts.v);
+            x[nw..].par_iter_mut().zip(&v[nw..]).for_each(|(xi, vi)| {
+                *xi = dom.wrap([xi[0] + dt * vi[0], xi[1] + dt * vi[1]]);
+            });
+        }
+        if let Some(k) = self.stages.iter().position(|s| *s == stage::MOTION) {
+            self.stage_seconds[k] += t0.elapsed().as_secs_f64();
+        }
+        self.lists_valid = false;
+        if let Some(i) = (nw..n).find(|&i| !dom.contains(self.parts.x[i], 0.0)) {
+            let x = self.parts.x[i];
+            return Err(self.diverged("left_domain", "a fluid particle crossed a wall".into(), Some(x)));
+        }
+        self.time += dt;
+        if (self.time - t_out).abs() <= 1e-9 * self.scene.output_interval() {
+            self.time = t_out;
+        }
+        self.step += 1;
+        self.totals.pressure_iterations += info.pressure.iterations as u64;
+        self.totals.pressure_iterations_max = self.totals.pressure_iterations_max.max(info.pressure.iterations as u64);
+        self.totals.viscous_iterations += (info.viscous[0].iterations + info.viscous[1].iterations) as u64;
+        self.last = info;
+        Ok(info)
+    }
+
+    /// The pressure that balances the body force at t = 0: the projection of S g,
+    /// D S (1/rho) G p = D(S g), walls n . G p = n . rho g. A fluid at rest in equilibrium then
+    /// starts (and stays) at rest instead of settling through a transient.
+    fn initial_pressure(&mut self) -> Result<(), EngineError> {
+        let n = self.parts.len();
+        let g = self.gravity.unwrap_or([0.0, 0.0]);
+        self.projector.resize(n, [1.0, 0.0, 0.0, 1.0]);
+        self.fill_projectors();
+        self.vstar.resize(n, [0.0; 2]);
+        self.source.resize(n, [0.0; 2]);
+        for i in 0..n {
+            let s = self.projector[i];
+            self.vstar[i] = [s[0] * g[0] + s[1] * g[1], s[2] * g[0] + s[3] * g[1]];
+            self.source[i] = [self.rho[i] * g[0], self.rho[i] * g[1]];
+        }
+        let inp = PressureInput {
+            nb: &self.nb,
+            st: &self.st,
+            parts: &self.parts,
+            rho: &self.rho,
+            dt: 1.0,
+            vstar: &self.vstar,
+            source: &self.source,
+            projector: &self.projector,
+        };
+        pressure::assemble_bordered(self.pressure_eq.as_ref(), &inp, &mut self.pa, &mut self.pb);
+        let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
+        self.psol.clear();
+        self.psol.resize(n + 1, 0.0);
+        match self.pressure_solver.solve(&self.pa, &self.pb, &mut self.psol, atol) {
+            Ok(_) => {
+                self.parts.p.copy_from_slice(&self.psol[..n]);
+                self.last.gauge_lambda = self.psol[n];
+                Ok(())
+            }
+            Err(e) => Err(self.diverged("pressure_solver", format!("initial pressure: {e}"), None)),
+        }
+    }
+
+    fn fill_projectors(&mut self) {
+        let nw = self.parts.n_wall;
+        for i in 0..self.parts.len() {
+            self.projector[i] = if i < nw {
+                match self.parts.wall_bc[i] {
+                    WallBc::NoSlip | WallBc::Corner => [0.0; 4],
+                    WallBc::FreeSlip => {
+                        let nr = self.parts.wall_normal[i];
+                        let t = [-nr[1], nr[0]];
+                        [t[0] * t[0], t[0] * t[1], t[1] * t[0], t[1] * t[1]]
+                    }
+                }
+            } else {
+                [1.0, 0.0, 0.0, 1.0]
+            };
+        }
+    }
+
+    fn diverged(&self, guard: &'static str, detail: String, at: Option<Vec2>) -> EngineError {
+        EngineError::Diverged {
+            guard,
+            detail,
+            step: self.step,
+            time: self.time,
+            position: at,
+        }
+    }
+
+    /// Pressure solver factorisations so far.
+    pub fn factorisations(&self) -> usize {
+        self.pressure_solver.factorisations
+    }
+
+    /// Internal parts for checkpointing.
+    pub(crate) fn solver_state(&self) -> (Option<&Csr>, usize) {
+        (self.pressure_solver.factored.as_ref(), self.pressure_solver.factorisations)
+    }
+
+    /// Restore solver state from a checkpoint.
+    pub(crate) fn restore_solver(&mut self, factored: Option<Csr>, count: usize) -> Result<(), EngineError> {
+        self.pressure_solver
+            .restore(factored, count)
+            .map_err(|e| EngineError::Checkpoint(e.to_string()))
+    }
+
+    /// Divergence of the last corrected velocity per particle (1/s).
+    pub fn divergence(&self) -> &[f64] {
+        &self.div
+    }
+}

@@ -1,0 +1,118 @@
+//! The implicit viscous predictor (METHOD.md 4 step 2), one Helmholtz-type system per velocity
+//! component, assembled as constrained least squares (METHOD.md 3):
+//!     v*_c - (dt/rho) (mu lap v*_c + grad mu . grad v*_c) = v^n_c + dt g_c + (dt/rho) grad mu . d_c v^n
+//! (the last term is the lagged grad mu . grad v^T part of div(2 mu D)). Walls: v = 0 (no-slip and
+//! corners); at free-slip walls the normal component is zero and the tangential one has zero normal
+//! derivative (the PDE row plus a Neumann row). The surface force never enters here (METHOD.md 5c).
+
+use super::domain::Vec2;
+use super::least_squares::{constrained_row, PdeRow, Stencils};
+use super::linear_solver::{SolveStats, SolverError, SystemSolver};
+use super::neighbours::Neighbours;
+use super::particles::{Particles, WallBc};
+use super::sparse::{assemble_rows, Csr};
+
+/// Inputs of the viscous predictor.
+pub struct ViscousInput<'a> {
+    /// Neighbour lists.
+    pub nb: &'a Neighbours,
+    /// Stencils.
+    pub st: &'a Stencils,
+    /// Particles (positions, velocities v^n, wall conditions).
+    pub parts: &'a Particles,
+    /// Density per particle.
+    pub rho: &'a [f64],
+    /// Viscosity per particle.
+    pub mu: &'a [f64],
+    /// Viscosity gradient per particle (None when mu is uniform).
+    pub grad_mu: Option<&'a [Vec2]>,
+    /// Explicit right-hand side per particle: v^n + dt g (+ lagged term), component-wise.
+    pub rhs: &'a [Vec2],
+    /// Time step.
+    pub dt: f64,
+}
+
+/// Reused buffers and solvers of the viscous step.
+pub struct Viscous {
+    mats: [Csr; 2],
+    kappa: [Vec<f64>; 2],
+    b: Vec<f64>,
+    x: Vec<f64>,
+    solvers: [SystemSolver; 2],
+}
+
+impl Viscous {
+    /// New, with the solver tolerance.
+    pub fn new(tol: f64) -> Self {
+        use super::linear_solver::PcKind;
+        Self {
+            mats: [Csr::default(), Csr::default()],
+            kappa: [Vec::new(), Vec::new()],
+            b: Vec::new(),
+            x: Vec::new(),
+            solvers: [
+                SystemSolver::new(PcKind::Ilu0, tol),
+                SystemSolver::new(PcKind::Ilu0, tol),
+            ],
+        }
+    }
+
+    /// Solve for v* (written into `vstar`); returns the stats of both components.
+    pub fn solve(&mut self, inp: &ViscousInput<'_>, vstar: &mut [Vec2]) -> Result<[SolveStats; 2], SolverError> {
+        let n = inp.parts.len();
+        let free_slip = inp.parts.wall_bc.contains(&WallBc::FreeSlip);
+        let comps = if free_slip { 2 } else { 1 };
+        for c in 0..comps {
+            let (mat, kappa) = (&mut self.mats[c], &mut self.kappa[c]);
+            assemble_rows(n, n, mat, kappa, |i, acc, scratch| {
+                acc.add(i, 1.0);
+                let mut neumann = None;
+                if inp.parts.is_wall(i) {
+                    let nrm = inp.parts.wall_normal[i];
+                    let dirichlet = match inp.parts.wall_bc[i] {
+                        WallBc::NoSlip | WallBc::Corner => true,
+                        // Component c is normal to this wall when the normal points along c.
+                        WallBc::FreeSlip => nrm[c].abs() > 0.5,
+                    };
+                    if dirichlet {
+                        return 0.0;
+                    }
+                    neumann = Some((nrm, 0.0));
+                }
+                let f = inp.dt / inp.rho[i];
+                let gm = inp.grad_mu.map(|g| g[i]).unwrap_or([0.0, 0.0]);
+                let row = PdeRow {
+                    a: 1.0,
+                    b: [-f * gm[0], -f * gm[1]],
+                    c: -f * inp.mu[i],
+                    g: 1.0,
+                    neumann,
+                };
+                match constrained_row(inp.nb, inp.st, i, &row, scratch) {
+                    Some(k) => {
+                        for (e, b) in inp.nb.range(i).zip(scratch.iter()) {
+                            acc.add(inp.nb.index[e] as usize, -b);
+                        }
+                        k
+                    }
+                    // Ill-posed augmented fit: keep the explicit value (v* = rhs).
+                    None => 1.0,
+                }
+            });
+        }
+        let mut stats = [SolveStats::default(); 2];
+        for c in 0..2 {
+            let m = if free_slip { c } else { 0 };
+            self.b.clear();
+            self.b
+                .extend((0..n).map(|i| self.kappa[m][i] * inp.rhs[i][c]));
+            self.x.clear();
+            self.x.extend(inp.parts.v.iter().map(|v| v[c]));
+            stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0)?;
+            for (vs, xi) in vstar.iter_mut().zip(&self.x) {
+                vs[c] = *xi;
+            }
+        }
+        Ok(stats)
+    }
+}

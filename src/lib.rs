@@ -1,0 +1,13 @@
+//! Meniscus: wetting and surface-tension driven two-phase flow with the Finite Pointset Method.
+//!
+//! Layers: [`scene`] (the input format, validated field by field), [`engine`] (the numerics,
+//! no I/O beyond what it is given), [`cases`] (exact answers), [`output`] (files of a run),
+//! [`service`] (HTTP/WebSocket job server).
+
+pub mod cases;
+pub mod engine;
+pub mod output;
+pub mod scene;
+
+pub use engine::{EngineError, Simulation};
+pub use scene::{Scene, SceneError};

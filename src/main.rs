@@ -1,0 +1,119 @@
+//! The `meniscus` command line.
+
+use std::collections::BTreeMap;
+use std::path::PathBuf;
+use std::process::ExitCode;
+
+use anyhow::Context;
+use clap::{Parser, Subcommand};
+
+use meniscus::engine::run::{run, Status};
+use meniscus::output::DirWriter;
+use meniscus::scene::{presets, validate_scene, Limits, Scene};
+use meniscus::Simulation;
+
+#[derive(Parser)]
+#[command(name = "meniscus", version, about = "Wetting and surface-tension flows with the Finite Pointset Method")]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Run a scene to its end time and write summary.json, diagnostics.csv and frames.
+    Run {
+        /// Scene JSON file.
+        scene: PathBuf,
+        /// Output directory.
+        #[arg(long)]
+        out: PathBuf,
+        /// No progress bar.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// List the built-in scenes.
+    Presets,
+    /// Print a built-in scene as JSON.
+    Preset {
+        /// Preset name.
+        name: String,
+        /// Override a parameter or a dotted scene path: --set resolution=40 --set time.end=0.5
+        #[arg(long = "set")]
+        set: Vec<String>,
+    },
+}
+
+fn main() -> ExitCode {
+    match real_main() {
+        Ok(code) => code,
+        Err(e) => {
+            eprintln!("error: {e:#}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+fn real_main() -> anyhow::Result<ExitCode> {
+    let cli = Cli::parse();
+    match cli.cmd {
+        Cmd::Run { scene, out, quiet } => {
+            let text = std::fs::read_to_string(&scene).with_context(|| format!("reading {}", scene.display()))?;
+            let sc = match Scene::from_json(&text).and_then(|s| validate_scene(&s, &Limits::default()).map(|_| s)) {
+                Ok(s) => s,
+                Err(e) => {
+                    eprintln!("invalid scene: {e}");
+                    return Ok(ExitCode::from(2));
+                }
+            };
+            let mut sim = Simulation::new(&sc)?;
+            let mut w = DirWriter::new(&out, sc.output.frames, quiet).with_context(|| format!("creating {}", out.display()))?;
+            let summary = run(&mut sim, &mut w);
+            w.finish(&summary).context("writing the summary")?;
+            if !quiet {
+                eprintln!("{}: {} after {} steps, t = {:.4e} s, {:.2} s wall", sc.name, summary.status.as_str(), summary.steps, summary.time, summary.wall_seconds);
+                if let Some(r) = &summary.reason {
+                    eprintln!("reason: {r}");
+                }
+            }
+            Ok(match summary.status {
+                Status::Completed => ExitCode::SUCCESS,
+                Status::Diverged => ExitCode::from(3),
+                Status::Cancelled | Status::Failed => ExitCode::from(1),
+            })
+        }
+        Cmd::Presets => {
+            for p in presets::list() {
+                println!("{:16} {}", p.name, p.description);
+                for q in &p.params {
+                    println!("    {:20} default {:<10} [{}, {}]  {}", q.name, q.default, q.min, q.max, q.description);
+                }
+            }
+            Ok(ExitCode::SUCCESS)
+        }
+        Cmd::Preset { name, set } => {
+            let mut params = BTreeMap::new();
+            for s in &set {
+                match presets::parse_assignment(s) {
+                    Ok((k, v)) => {
+                        params.insert(k, v);
+                    }
+                    Err(e) => {
+                        eprintln!("{e}");
+                        return Ok(ExitCode::from(2));
+                    }
+                }
+            }
+            match presets::build(&name, &params).and_then(|s| validate_scene(&s, &Limits::default()).map(|_| s)) {
+                Ok(s) => {
+                    println!("{}", serde_json::to_string_pretty(&s)?);
+                    Ok(ExitCode::SUCCESS)
+                }
+                Err(e) => {
+                    eprintln!("invalid preset: {e}");
+                    Ok(ExitCode::from(2))
+                }
+            }
+        }
+    }
+}

@@ -1,0 +1,424 @@
+//! The scene format: what a user submits (JSON), checked field by field before any work.
+//!
+//! The scene sits between the engine and the service: the engine builds its particles from a
+//! validated [`Scene`]; the service stores and streams what a scene asks for. Field names are a
+//! contract (see the engine issue); unknown fields are refused so that a typo never silently
+//! changes a run.
+//!
+//! Units: SI by default (m, s, kg/m^3, Pa s, N/m); a non-dimensional scene is fine as long as it is
+//! consistent.
+
+pub mod presets;
+mod validate;
+
+use serde::{Deserialize, Serialize};
+
+pub use validate::{validate_scene, Limits};
+
+/// A scene error: the JSON path of the offending field (e.g. `regions[2].shape.radius`) and why.
+#[derive(Debug, Clone, PartialEq, thiserror::Error, Serialize)]
+#[error("{field}: {reason}")]
+pub struct SceneError {
+    /// Path of the field, in `a.b[3].c` form; `$` for the document itself.
+    pub field: String,
+    /// Human-readable reason.
+    pub reason: String,
+}
+
+impl SceneError {
+    /// A new error at `field`.
+    pub fn new(field: impl Into<String>, reason: impl Into<String>) -> Self {
+        Self {
+            field: field.into(),
+            reason: reason.into(),
+        }
+    }
+}
+
+/// A complete simulation scene.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scene {
+    /// A label for the run.
+    #[serde(default = "default_name")]
+    pub name: String,
+    /// Spatial dimension; only 2 runs today.
+    #[serde(default = "default_dimension")]
+    pub dimension: u32,
+    /// The box [min, max] (m).
+    pub domain: Domain,
+    /// What each side of the box is.
+    #[serde(default)]
+    pub boundaries: Boundaries,
+    /// Initial particle spacing dx (m).
+    pub spacing: f64,
+    /// Neighbour radius h as a multiple of `spacing` (METHOD.md 2: 3.0).
+    #[serde(default = "default_smoothing")]
+    pub smoothing_factor: f64,
+    /// Fluids; `phases[0]` is the background that fills what no region claims.
+    pub phases: Vec<Phase>,
+    /// Regions applied in order (later ones override).
+    #[serde(default)]
+    pub regions: Vec<Region>,
+    /// Initial velocity field.
+    #[serde(default)]
+    pub initial_velocity: InitialVelocity,
+    /// Gravity vector (m/s^2); absent or zero means no gravity term at all.
+    #[serde(default)]
+    pub gravity: Option<Vec<f64>>,
+    /// Time span and step control.
+    pub time: TimeSpec,
+    /// What to write and how often.
+    #[serde(default)]
+    pub output: OutputSpec,
+    /// Surface tension coefficient sigma (N/m); absent or zero means no surface force.
+    #[serde(default)]
+    pub surface_tension: Option<f64>,
+    /// The phase whose contact angle walls impose (default `phases[1]`).
+    #[serde(default)]
+    pub wetting_phase: Option<String>,
+    /// Discretisation choices (defaults are the converged ones of METHOD.md).
+    #[serde(default)]
+    pub scheme: Scheme,
+    /// Random displacement of the initial fluid particles, as a fraction of `spacing` (0..0.4).
+    #[serde(default)]
+    pub jitter: f64,
+    /// Seed of the deterministic jitter.
+    #[serde(default)]
+    pub seed: u64,
+    /// A validation case with an exact answer to compare against (carried into the summary).
+    #[serde(default)]
+    pub case: Option<Case>,
+}
+
+fn default_name() -> String {
+    "scene".into()
+}
+fn default_dimension() -> u32 {
+    2
+}
+fn default_smoothing() -> f64 {
+    3.0
+}
+
+/// The simulation box.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Domain {
+    /// Lower corner (m).
+    pub min: Vec<f64>,
+    /// Upper corner (m).
+    pub max: Vec<f64>,
+}
+
+/// The sides of the box.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq, Default)]
+#[serde(deny_unknown_fields)]
+pub struct Boundaries {
+    /// Side x = min.
+    #[serde(default)]
+    pub x_min: Boundary,
+    /// Side x = max.
+    #[serde(default)]
+    pub x_max: Boundary,
+    /// Side y = min.
+    #[serde(default)]
+    pub y_min: Boundary,
+    /// Side y = max.
+    #[serde(default)]
+    pub y_max: Boundary,
+}
+
+impl Boundaries {
+    /// The sides in the order x_min, x_max, y_min, y_max with their field names.
+    pub fn sides(&self) -> [(&'static str, &Boundary); 4] {
+        [
+            ("x_min", &self.x_min),
+            ("x_max", &self.x_max),
+            ("y_min", &self.y_min),
+            ("y_max", &self.y_max),
+        ]
+    }
+}
+
+/// One side of the box.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Boundary {
+    /// A solid wall made of one layer of fixed boundary particles.
+    Wall {
+        /// Velocity condition.
+        #[serde(default)]
+        slip: Slip,
+        /// Static contact angle (degrees, inside the wetting phase); neutral 90 when absent.
+        #[serde(default)]
+        contact_angle_deg: Option<f64>,
+    },
+    /// Periodic with the opposite side (must be periodic too).
+    Periodic,
+}
+
+impl Default for Boundary {
+    fn default() -> Self {
+        Boundary::Wall {
+            slip: Slip::NoSlip,
+            contact_angle_deg: None,
+        }
+    }
+}
+
+impl Boundary {
+    /// True for a wall.
+    pub fn is_wall(&self) -> bool {
+        matches!(self, Boundary::Wall { .. })
+    }
+}
+
+/// Velocity condition at a wall.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum Slip {
+    /// v = 0.
+    #[default]
+    NoSlip,
+    /// v . n = 0 and d(v . t)/dn = 0.
+    FreeSlip,
+}
+
+/// A fluid.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Phase {
+    /// Unique name, referenced by regions.
+    pub name: String,
+    /// Density rho (kg/m^3).
+    pub density: f64,
+    /// Dynamic viscosity mu (Pa s); 0 means inviscid (no viscous solve).
+    #[serde(default)]
+    pub viscosity: f64,
+}
+
+/// A region of the domain filled with one phase.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Region {
+    /// Name of a phase.
+    pub phase: String,
+    /// Where.
+    pub shape: Shape,
+}
+
+/// Region shapes.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Shape {
+    /// Axis-aligned box.
+    Rectangle {
+        /// Lower corner (m).
+        min: Vec<f64>,
+        /// Upper corner (m).
+        max: Vec<f64>,
+    },
+    /// Disc.
+    Circle {
+        /// Centre (m).
+        center: Vec<f64>,
+        /// Radius (m).
+        radius: f64,
+    },
+    /// Axis-aligned ellipse.
+    Ellipse {
+        /// Centre (m).
+        center: Vec<f64>,
+        /// Semi-axes (m).
+        radii: Vec<f64>,
+    },
+}
+
+/// Initial velocity.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum InitialVelocity {
+    /// The same velocity everywhere (m/s).
+    Uniform {
+        /// Velocity vector (m/s).
+        value: Vec<f64>,
+    },
+    /// Taylor-Green vortex u = -U cos(k x') sin(k y'), v = U sin(k x') cos(k y') with x' = x - x_min,
+    /// k = 2 pi / L_x (the box must be square and periodic).
+    TaylorGreen {
+        /// Amplitude U (m/s).
+        amplitude: f64,
+    },
+}
+
+impl Default for InitialVelocity {
+    fn default() -> Self {
+        InitialVelocity::Uniform {
+            value: vec![0.0, 0.0],
+        }
+    }
+}
+
+/// Time span and step control.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct TimeSpec {
+    /// End time (s).
+    pub end: f64,
+    /// Motion CFL number C in dt <= C h / max|v| (METHOD.md 7).
+    #[serde(default = "default_cfl")]
+    pub cfl: f64,
+    /// Upper bound on dt (s).
+    #[serde(default)]
+    pub dt_max: Option<f64>,
+}
+
+fn default_cfl() -> f64 {
+    0.2
+}
+
+/// Output control.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct OutputSpec {
+    /// Simulated time between output records (s); default end/100.
+    #[serde(default)]
+    pub interval: Option<f64>,
+    /// Write particle frames at output times.
+    #[serde(default = "default_true")]
+    pub frames: bool,
+}
+
+fn default_true() -> bool {
+    true
+}
+
+impl Default for OutputSpec {
+    fn default() -> Self {
+        Self {
+            interval: None,
+            frames: true,
+        }
+    }
+}
+
+/// Discretisation choices.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Scheme {
+    /// Pressure equation discretisation.
+    #[serde(default)]
+    pub pressure: PressureScheme,
+    /// Particle management (hole filling and merging) on or off.
+    #[serde(default = "default_true")]
+    pub particle_management: bool,
+    /// Relative tolerance of the linear solves (default 1e-10).
+    #[serde(default)]
+    pub solver_tolerance: Option<f64>,
+}
+
+impl Default for Scheme {
+    fn default() -> Self {
+        Self {
+            pressure: PressureScheme::default(),
+            particle_management: true,
+            solver_tolerance: None,
+        }
+    }
+}
+
+/// Pressure equation discretisation (METHOD.md 4 step 3).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum PressureScheme {
+    /// D (1/rho) G p = D(v*)/dt with the same LS divergence and gradient as the correction.
+    #[default]
+    Compatible,
+    /// The constrained-LS row (1/rho) lap p - (1/rho^2) grad rho . grad p = D(v*)/dt.
+    Classic,
+}
+
+/// A validation case: the exact answer is computed from the scene's own parameters.
+#[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
+#[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
+pub enum Case {
+    /// Fluid at rest under gravity: p = p_top + rho g depth.
+    Hydrostatic,
+    /// Start-up of plane Poiseuille flow driven by the x-component of `gravity` between walls at
+    /// y_min and y_max.
+    Poiseuille,
+    /// Taylor-Green vortex decaying as exp(-2 nu k^2 t).
+    TaylorGreen,
+}
+
+impl Scene {
+    /// Parse JSON text into a scene; errors name the JSON path of the bad field.
+    pub fn from_json(text: &str) -> Result<Scene, SceneError> {
+        let de = &mut serde_json::Deserializer::from_str(text);
+        // Deep nesting is refused by serde_json's recursion limit (128) with an error, not a crash.
+        serde_path_to_error::deserialize(de).map_err(|e| {
+            let path = e.path().to_string();
+            let field = if path.is_empty() || path == "." {
+                "$".to_string()
+            } else {
+                path
+            };
+            SceneError::new(field, e.into_inner().to_string())
+        })
+    }
+
+    /// Parse an already decoded JSON value.
+    pub fn from_value(value: serde_json::Value) -> Result<Scene, SceneError> {
+        let text = value.to_string();
+        Scene::from_json(&text)
+    }
+
+    /// Neighbour radius h = smoothing_factor * spacing (m).
+    pub fn smoothing_length(&self) -> f64 {
+        self.smoothing_factor * self.spacing
+    }
+
+    /// Gravity vector if it is present and non-zero.
+    pub fn gravity_vector(&self) -> Option<[f64; 2]> {
+        let g = self.gravity.as_ref()?;
+        let gv = [
+            g.first().copied().unwrap_or(0.0),
+            g.get(1).copied().unwrap_or(0.0),
+        ];
+        if gv[0] == 0.0 && gv[1] == 0.0 {
+            None
+        } else {
+            Some(gv)
+        }
+    }
+
+    /// Surface tension if present and non-zero.
+    pub fn sigma(&self) -> Option<f64> {
+        self.surface_tension.filter(|s| *s != 0.0)
+    }
+
+    /// Output interval (s).
+    pub fn output_interval(&self) -> f64 {
+        self.output.interval.unwrap_or(self.time.end / 100.0)
+    }
+
+    /// Index of a phase by name.
+    pub fn phase_index(&self, name: &str) -> Option<usize> {
+        self.phases.iter().position(|p| p.name == name)
+    }
+
+    /// True when some particle of a phase other than `phases[0]` can exist.
+    pub fn is_multiphase(&self) -> bool {
+        self.phases.len() > 1
+            && self
+                .regions
+                .iter()
+                .any(|r| self.phase_index(&r.phase).unwrap_or(0) != 0)
+    }
+
+    /// True when any side is a wall.
+    pub fn has_walls(&self) -> bool {
+        self.boundaries.sides().iter().any(|(_, b)| b.is_wall())
+    }
+}

@@ -1,0 +1,294 @@
+//! Built-in scenes: validated cases a user can start from, each with named parameters that have
+//! defaults and ranges. A preset is a function of its parameters that returns a [`Scene`]; any
+//! other scene field can be overridden afterwards by a dotted path (`time.end=0.5`).
+
+use std::collections::BTreeMap;
+
+use serde::Serialize;
+use serde_json::{json, Value};
+
+use super::{Scene, SceneError};
+
+/// A preset parameter.
+#[derive(Debug, Clone, Serialize)]
+pub struct ParamInfo {
+    /// Name used in `--set name=value` and in the service's `params`.
+    pub name: &'static str,
+    /// Default value.
+    pub default: f64,
+    /// Smallest accepted value.
+    pub min: f64,
+    /// Largest accepted value.
+    pub max: f64,
+    /// What it is, with its unit.
+    pub description: &'static str,
+}
+
+/// A preset's description.
+#[derive(Debug, Clone, Serialize)]
+pub struct PresetInfo {
+    /// Name, e.g. `hydrostatic`.
+    pub name: &'static str,
+    /// One line.
+    pub description: &'static str,
+    /// Parameters.
+    pub params: Vec<ParamInfo>,
+}
+
+type Builder = fn(&BTreeMap<&'static str, f64>) -> Value;
+
+struct Preset {
+    info: fn() -> PresetInfo,
+    build: Builder,
+}
+
+const fn p(
+    name: &'static str,
+    default: f64,
+    min: f64,
+    max: f64,
+    description: &'static str,
+) -> ParamInfo {
+    ParamInfo {
+        name,
+        default,
+        min,
+        max,
+        description,
+    }
+}
+
+fn presets() -> Vec<Preset> {
+    vec![
+        Preset {
+            info: || PresetInfo {
+                name: "hydrostatic",
+                description: "One fluid at rest in a closed box under gravity: p = rho g depth, v = 0",
+                params: vec![
+                    p("resolution", 20.0, 8.0, 400.0, "particles across the height"),
+                    p("height", 1.0, 1e-4, 1e3, "tank height H (m)"),
+                    p("density", 1000.0, 1e-3, 1e5, "density (kg/m^3)"),
+                    p("viscosity", 1.0, 0.0, 1e3, "dynamic viscosity (Pa s)"),
+                    p("gravity", 9.81, 1e-3, 1e3, "gravity magnitude (m/s^2)"),
+                    p("end", 0.2, 1e-6, 1e4, "end time (s)"),
+                ],
+            },
+            build: |a| {
+                let h = a["height"];
+                json!({
+                    "name": "hydrostatic",
+                    "domain": {"min": [0.0, 0.0], "max": [h, h]},
+                    "boundaries": {"x_min": {"type": "wall"}, "x_max": {"type": "wall", "slip": "free_slip"},
+                                   "y_min": {"type": "wall"}, "y_max": {"type": "wall"}},
+                    "spacing": h / a["resolution"],
+                    "phases": [{"name": "water", "density": a["density"], "viscosity": a["viscosity"]}],
+                    "gravity": [0.0, -a["gravity"]],
+                    "time": {"end": a["end"], "cfl": 0.2},
+                    "output": {"interval": a["end"] / 10.0},
+                    "case": {"type": "hydrostatic"}
+                })
+            },
+        },
+        Preset {
+            info: || PresetInfo {
+                name: "stratified",
+                description: "Two fluids at rest, heavy below, in a closed box under gravity (no surface tension)",
+                params: vec![
+                    p("resolution", 20.0, 8.0, 400.0, "particles across the height"),
+                    p("height", 1.0, 1e-4, 1e3, "tank height H (m)"),
+                    p("density_light", 500.0, 1e-3, 1e5, "upper fluid density (kg/m^3)"),
+                    p("density_heavy", 1000.0, 1e-3, 1e5, "lower fluid density (kg/m^3)"),
+                    p("viscosity", 1.0, 1e-6, 1e3, "dynamic viscosity of both (Pa s)"),
+                    p("gravity", 9.81, 1e-3, 1e3, "gravity magnitude (m/s^2)"),
+                    p("end", 0.2, 1e-6, 1e4, "end time (s)"),
+                ],
+            },
+            build: |a| {
+                let h = a["height"];
+                json!({
+                    "name": "stratified",
+                    "domain": {"min": [0.0, 0.0], "max": [h, h]},
+                    "boundaries": {"x_min": {"type": "wall"}, "x_max": {"type": "wall"},
+                                   "y_min": {"type": "wall"}, "y_max": {"type": "wall"}},
+                    "spacing": h / a["resolution"],
+                    "phases": [{"name": "light", "density": a["density_light"], "viscosity": a["viscosity"]},
+                               {"name": "heavy", "density": a["density_heavy"], "viscosity": a["viscosity"]}],
+                    "regions": [{"phase": "heavy", "shape": {"type": "rectangle", "min": [0.0, 0.0], "max": [h, 0.5 * h]}}],
+                    "gravity": [0.0, -a["gravity"]],
+                    "time": {"end": a["end"], "cfl": 0.2},
+                    "output": {"interval": a["end"] / 10.0},
+                    "case": {"type": "hydrostatic"}
+                })
+            },
+        },
+        Preset {
+            info: || PresetInfo {
+                name: "poiseuille",
+                description: "Start-up of plane Poiseuille flow between no-slip walls, driven by a body force along x",
+                params: vec![
+                    p("resolution", 20.0, 8.0, 400.0, "particles across the channel"),
+                    p("width", 1.0, 1e-6, 1e3, "channel width W (m)"),
+                    p("density", 1.0, 1e-3, 1e5, "density (kg/m^3)"),
+                    p("viscosity", 1.0, 1e-6, 1e3, "dynamic viscosity (Pa s)"),
+                    p("force", 1.0, 1e-6, 1e6, "body force per unit mass along x (m/s^2)"),
+                    p("end_viscous_times", 0.25, 1e-3, 10.0, "end time in units of W^2 / nu"),
+                ],
+            },
+            build: |a| {
+                let w = a["width"];
+                let nu = a["viscosity"] / a["density"];
+                let tv = w * w / nu;
+                let end = a["end_viscous_times"] * tv;
+                json!({
+                    "name": "poiseuille",
+                    "domain": {"min": [0.0, 0.0], "max": [w, w]},
+                    "boundaries": {"x_min": {"type": "periodic"}, "x_max": {"type": "periodic"},
+                                   "y_min": {"type": "wall"}, "y_max": {"type": "wall"}},
+                    "spacing": w / a["resolution"],
+                    "phases": [{"name": "fluid", "density": a["density"], "viscosity": a["viscosity"]}],
+                    "gravity": [a["force"], 0.0],
+                    "time": {"end": end, "cfl": 0.2, "dt_max": 2e-3 * tv},
+                    "output": {"interval": end / 10.0},
+                    "case": {"type": "poiseuille"}
+                })
+            },
+        },
+        Preset {
+            info: || PresetInfo {
+                name: "taylor-green",
+                description: "Taylor-Green vortex in a periodic box, decaying as exp(-2 nu k^2 t)",
+                params: vec![
+                    p("resolution", 32.0, 12.0, 400.0, "particles across the box"),
+                    p("length", 1.0, 1e-6, 1e3, "box side L (m)"),
+                    p("density", 1.0, 1e-3, 1e5, "density (kg/m^3)"),
+                    p("viscosity", 0.05, 1e-6, 1e3, "dynamic viscosity (Pa s)"),
+                    p("amplitude", 1.0, 1e-6, 1e3, "velocity amplitude U (m/s)"),
+                    p("end_decay", 1.0, 0.01, 5.0, "end time in units of 1 / (2 nu k^2)"),
+                ],
+            },
+            build: |a| {
+                let l = a["length"];
+                let nu = a["viscosity"] / a["density"];
+                let k = 2.0 * std::f64::consts::PI / l;
+                let td = 1.0 / (2.0 * nu * k * k);
+                let end = a["end_decay"] * td;
+                json!({
+                    "name": "taylor-green",
+                    "domain": {"min": [0.0, 0.0], "max": [l, l]},
+                    "boundaries": {"x_min": {"type": "periodic"}, "x_max": {"type": "periodic"},
+                                   "y_min": {"type": "periodic"}, "y_max": {"type": "periodic"}},
+                    "spacing": l / a["resolution"],
+                    "phases": [{"name": "fluid", "density": a["density"], "viscosity": a["viscosity"]}],
+                    "initial_velocity": {"type": "taylor_green", "amplitude": a["amplitude"]},
+                    "time": {"end": end, "cfl": 0.2, "dt_max": td / 100.0},
+                    "output": {"interval": end / 10.0},
+                    "case": {"type": "taylor_green"}
+                })
+            },
+        },
+    ]
+}
+
+/// All presets with their parameters.
+pub fn list() -> Vec<PresetInfo> {
+    presets().iter().map(|p| (p.info)()).collect()
+}
+
+/// Build a preset. `params` holds preset parameters (by name) and, for anything else, dotted
+/// scene paths (`time.end`, `phases.0.viscosity`) whose JSON value replaces the preset's.
+pub fn build(name: &str, params: &BTreeMap<String, Value>) -> Result<Scene, SceneError> {
+    let all = presets();
+    let preset = all.iter().find(|p| (p.info)().name == name).ok_or_else(|| {
+        let names: Vec<_> = all.iter().map(|p| (p.info)().name).collect();
+        SceneError::new(
+            "preset",
+            format!("unknown preset '{name}' (known: {})", names.join(", ")),
+        )
+    })?;
+    let info = (preset.info)();
+    let mut values: BTreeMap<&'static str, f64> =
+        info.params.iter().map(|q| (q.name, q.default)).collect();
+    let mut overrides = Vec::new();
+    for (key, value) in params {
+        if let Some(q) = info.params.iter().find(|q| q.name == key) {
+            let field = format!("params.{key}");
+            let v = value
+                .as_f64()
+                .or_else(|| value.as_str().and_then(|s| s.parse::<f64>().ok()))
+                .ok_or_else(|| SceneError::new(&field, "must be a number"))?;
+            if !v.is_finite() || v < q.min || v > q.max {
+                return Err(SceneError::new(
+                    field,
+                    format!("must be between {} and {}, got {v}", q.min, q.max),
+                ));
+            }
+            values.insert(q.name, v);
+        } else if key.contains('.') {
+            overrides.push((key.clone(), value.clone()));
+        } else {
+            let names: Vec<_> = info.params.iter().map(|q| q.name).collect();
+            return Err(SceneError::new(
+                format!("params.{key}"),
+                format!(
+                    "unknown parameter of preset '{name}' (known: {}; or a dotted scene path)",
+                    names.join(", ")
+                ),
+            ));
+        }
+    }
+    let mut doc = (preset.build)(&values);
+    for (path, value) in overrides {
+        set_path(&mut doc, &path, value)?;
+    }
+    Scene::from_value(doc)
+}
+
+/// Replace the value at a dotted path (numeric parts index arrays); creates object members.
+fn set_path(doc: &mut Value, path: &str, value: Value) -> Result<(), SceneError> {
+    let field = format!("params.{path}");
+    let parts: Vec<&str> = path.split('.').collect();
+    let mut cur = doc;
+    for (k, part) in parts.iter().enumerate() {
+        let last = k + 1 == parts.len();
+        cur = match cur {
+            Value::Object(map) => {
+                if last {
+                    map.insert((*part).to_string(), value);
+                    return Ok(());
+                }
+                map.entry((*part).to_string())
+                    .or_insert_with(|| Value::Object(Default::default()))
+            }
+            Value::Array(arr) => {
+                let i: usize = part
+                    .parse()
+                    .map_err(|_| SceneError::new(&field, format!("'{part}' is not an index")))?;
+                let len = arr.len();
+                let slot = arr.get_mut(i).ok_or_else(|| {
+                    SceneError::new(&field, format!("index {i} out of range (length {len})"))
+                })?;
+                if last {
+                    *slot = value;
+                    return Ok(());
+                }
+                slot
+            }
+            _ => {
+                return Err(SceneError::new(
+                    field,
+                    format!("'{part}' does not lead into an object or array"),
+                ))
+            }
+        };
+    }
+    Ok(())
+}
+
+/// Parse `key=value` (value as JSON when it parses, else as a string).
+pub fn parse_assignment(text: &str) -> Result<(String, Value), SceneError> {
+    let (k, v) = text
+        .split_once('=')
+        .ok_or_else(|| SceneError::new("--set", format!("'{text}' is not key=value")))?;
+    let value = serde_json::from_str(v).unwrap_or_else(|_| Value::String(v.to_string()));
+    Ok((k.trim().to_string(), value))
+}
