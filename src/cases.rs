@@ -3,7 +3,7 @@
 
 use std::f64::consts::PI;
 
-use crate::engine::diagnostics::{CaseValues, Record};
+use crate::engine::diagnostics::CaseValues;
 use crate::engine::particles::phase_at;
 use crate::engine::Simulation;
 
@@ -17,7 +17,8 @@ pub fn poiseuille_velocity(y: f64, t: f64, w: f64, nu: f64, f: f64) -> f64 {
     while n < 2000 {
         let nf = n as f64;
         let decay = (-(nf * PI / w).powi(2) * nu * t).exp();
-        let term = 4.0 * f * w * w / (nu * PI.powi(3) * nf.powi(3)) * (nf * PI * y / w).sin() * decay;
+        let term =
+            4.0 * f * w * w / (nu * PI.powi(3) * nf.powi(3)) * (nf * PI * y / w).sin() * decay;
         s += term;
         if decay < 1e-17 && n > 10 {
             break;
@@ -54,7 +55,12 @@ pub fn hydrostatic(sim: &Simulation) -> CaseValues {
     let gm = (g[0] * g[0] + g[1] * g[1]).sqrt();
     let ext = sim.domain.extent();
     let height = if g[1] != 0.0 { ext[1] } else { ext[0] };
-    let rho_max = sim.scene().phases.iter().map(|p| p.density).fold(0.0, f64::max);
+    let rho_max = sim
+        .scene()
+        .phases
+        .iter()
+        .map(|p| p.density)
+        .fold(0.0, f64::max);
     let nw = sim.parts.n_wall;
     let n = sim.parts.len();
     let diffs: Vec<f64> = (nw..n)
@@ -98,8 +104,10 @@ pub fn poiseuille(sim: &Simulation) -> CaseValues {
     cv.measured.push("centreline_speed_exact", uc);
     cv.measured.push("velocity_error_max", err);
     cv.analytic.push("centreline_speed", uc);
-    cv.errors.push("velocity", if uc > 0.0 { err / uc } else { f64::NAN });
-    cv.errors.push("cross_velocity", if uc > 0.0 { vy / uc } else { f64::NAN });
+    cv.errors
+        .push("velocity", if uc > 0.0 { err / uc } else { f64::NAN });
+    cv.errors
+        .push("cross_velocity", if uc > 0.0 { vy / uc } else { f64::NAN });
     cv
 }
 
@@ -120,7 +128,10 @@ pub fn taylor_green(sim: &mut Simulation) -> CaseValues {
     for i in nw..sim.parts.len() {
         let x = sim.parts.x[i];
         let (xs, ys) = (x[0] - sim.domain.min[0], x[1] - sim.domain.min[1]);
-        let m = [-(k * xs).cos() * (k * ys).sin(), (k * xs).sin() * (k * ys).cos()];
+        let m = [
+            -(k * xs).cos() * (k * ys).sin(),
+            (k * xs).sin() * (k * ys).cos(),
+        ];
         let v = sim.parts.v[i];
         num += v[0] * m[0] + v[1] * m[1];
         den += m[0] * m[0] + m[1] * m[1];
@@ -158,6 +169,6 @@ pub fn taylor_green(sim: &mut Simulation) -> CaseValues {
     cv.analytic.push("decay_rate", rate_exact);
     cv.errors.push("amplitude", amp / amp_exact - 1.0);
     cv.errors.push("decay_rate", rate / rate_exact - 1.0);
-    
+
     cv
 }

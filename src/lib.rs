@@ -4,6 +4,9 @@
 //! no I/O beyond what it is given), [`cases`] (exact answers), [`output`] (files of a run),
 //! [`service`] (HTTP/WebSocket job server).
 
+// Index loops over axes and rows mirror the formulas they implement.
+#![allow(clippy::needless_range_loop)]
+
 pub mod cases;
 pub mod engine;
 pub mod output;

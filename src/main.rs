@@ -13,7 +13,11 @@ use meniscus::scene::{presets, validate_scene, Limits, Scene};
 use meniscus::Simulation;
 
 #[derive(Parser)]
-#[command(name = "meniscus", version, about = "Wetting and surface-tension flows with the Finite Pointset Method")]
+#[command(
+    name = "meniscus",
+    version,
+    about = "Wetting and surface-tension flows with the Finite Pointset Method"
+)]
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
@@ -58,8 +62,11 @@ fn real_main() -> anyhow::Result<ExitCode> {
     let cli = Cli::parse();
     match cli.cmd {
         Cmd::Run { scene, out, quiet } => {
-            let text = std::fs::read_to_string(&scene).with_context(|| format!("reading {}", scene.display()))?;
-            let sc = match Scene::from_json(&text).and_then(|s| validate_scene(&s, &Limits::default()).map(|_| s)) {
+            let text = std::fs::read_to_string(&scene)
+                .with_context(|| format!("reading {}", scene.display()))?;
+            let sc = match Scene::from_json(&text)
+                .and_then(|s| validate_scene(&s, &Limits::default()).map(|_| s))
+            {
                 Ok(s) => s,
                 Err(e) => {
                     eprintln!("invalid scene: {e}");
@@ -67,11 +74,19 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 }
             };
             let mut sim = Simulation::new(&sc)?;
-            let mut w = DirWriter::new(&out, sc.output.frames, quiet).with_context(|| format!("creating {}", out.display()))?;
+            let mut w = DirWriter::new(&out, sc.output.frames, quiet)
+                .with_context(|| format!("creating {}", out.display()))?;
             let summary = run(&mut sim, &mut w);
             w.finish(&summary).context("writing the summary")?;
             if !quiet {
-                eprintln!("{}: {} after {} steps, t = {:.4e} s, {:.2} s wall", sc.name, summary.status.as_str(), summary.steps, summary.time, summary.wall_seconds);
+                eprintln!(
+                    "{}: {} after {} steps, t = {:.4e} s, {:.2} s wall",
+                    sc.name,
+                    summary.status.as_str(),
+                    summary.steps,
+                    summary.time,
+                    summary.wall_seconds
+                );
                 if let Some(r) = &summary.reason {
                     eprintln!("reason: {r}");
                 }
@@ -86,7 +101,10 @@ fn real_main() -> anyhow::Result<ExitCode> {
             for p in presets::list() {
                 println!("{:16} {}", p.name, p.description);
                 for q in &p.params {
-                    println!("    {:20} default {:<10} [{}, {}]  {}", q.name, q.default, q.min, q.max, q.description);
+                    println!(
+                        "    {:20} default {:<10} [{}, {}]  {}",
+                        q.name, q.default, q.min, q.max, q.description
+                    );
                 }
             }
             Ok(ExitCode::SUCCESS)
@@ -104,7 +122,9 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     }
                 }
             }
-            match presets::build(&name, &params).and_then(|s| validate_scene(&s, &Limits::default()).map(|_| s)) {
+            match presets::build(&name, &params)
+                .and_then(|s| validate_scene(&s, &Limits::default()).map(|_| s))
+            {
                 Ok(s) => {
                     println!("{}", serde_json::to_string_pretty(&s)?);
                     Ok(ExitCode::SUCCESS)

@@ -50,7 +50,9 @@ impl DirWriter {
         if self.frames && !self.frame_list.is_empty() {
             let mut s = String::from("<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\">\n<Collection>\n");
             for (t, f) in &self.frame_list {
-                s.push_str(&format!("<DataSet timestep=\"{t}\" part=\"0\" file=\"frames/{f}\"/>\n"));
+                s.push_str(&format!(
+                    "<DataSet timestep=\"{t}\" part=\"0\" file=\"frames/{f}\"/>\n"
+                ));
             }
             s.push_str("</Collection>\n</VTKFile>\n");
             fs::write(self.dir.join("frames.pvd"), s)?;
@@ -68,14 +70,24 @@ impl DirWriter {
 pub fn csv_line(rec: &Record) -> String {
     rec.values
         .iter()
-        .map(|(_, v)| if v.is_finite() { format!("{v}") } else { String::new() })
+        .map(|(_, v)| {
+            if v.is_finite() {
+                format!("{v}")
+            } else {
+                String::new()
+            }
+        })
         .collect::<Vec<_>>()
         .join(",")
 }
 
 /// The CSV header of a record.
 pub fn csv_header(rec: &Record) -> String {
-    rec.values.iter().map(|(k, _)| *k).collect::<Vec<_>>().join(",")
+    rec.values
+        .iter()
+        .map(|(k, _)| *k)
+        .collect::<Vec<_>>()
+        .join(",")
 }
 
 impl Observer for DirWriter {
@@ -105,14 +117,21 @@ impl Observer for DirWriter {
             return Control::Continue;
         }
         let now = Instant::now();
-        if self.last_print.is_some_and(|t| now.duration_since(t).as_secs_f64() < 0.25) {
+        if self
+            .last_print
+            .is_some_and(|t| now.duration_since(t).as_secs_f64() < 0.25)
+        {
             return Control::Continue;
         }
         self.last_print = Some(now);
         let el = self.started.elapsed().as_secs_f64();
         let prog = sim.progress();
         let rate = (sim.step - self.start_step) as f64 / el.max(1e-9);
-        let eta = if prog > 0.0 { el * (1.0 - prog) / prog } else { f64::NAN };
+        let eta = if prog > 0.0 {
+            el * (1.0 - prog) / prog
+        } else {
+            f64::NAN
+        };
         let width = 30;
         let fill = (prog * width as f64) as usize;
         eprint!(

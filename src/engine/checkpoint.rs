@@ -6,7 +6,6 @@
 
 use crate::scene::Scene;
 
-use super::diagnostics::Record;
 use super::linear_solver::SolveStats;
 use super::management::ManagementStats;
 use super::particles::{Particles, WallBc};
@@ -98,11 +97,28 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
     w.u64(sim.next_output);
     let p = &sim.parts;
     w.u64(p.n_wall as u64);
-    w.f64s(p.x.iter().flat_map(|x| [x[0], x[1]]).collect::<Vec<_>>().into_iter());
-    w.f64s(p.v.iter().flat_map(|x| [x[0], x[1]]).collect::<Vec<_>>().into_iter());
+    w.f64s(
+        p.x.iter()
+            .flat_map(|x| [x[0], x[1]])
+            .collect::<Vec<_>>()
+            .into_iter(),
+    );
+    w.f64s(
+        p.v.iter()
+            .flat_map(|x| [x[0], x[1]])
+            .collect::<Vec<_>>()
+            .into_iter(),
+    );
     w.f64s(p.p.iter().copied());
     w.bytes(&p.phase);
-    w.f64s(p.wall_normal.iter().flat_map(|x| [x[0], x[1]]).collect::<Vec<_>>().into_iter());
+    w.f64s(p.phi.iter().copied());
+    w.f64s(
+        p.wall_normal
+            .iter()
+            .flat_map(|x| [x[0], x[1]])
+            .collect::<Vec<_>>()
+            .into_iter(),
+    );
     w.bytes(&p.wall_bc.iter().map(|b| *b as u8).collect::<Vec<_>>());
     let l = &sim.last;
     w.f64(l.dt);
@@ -117,10 +133,22 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
     w.u64(l.managed.merged as u64);
     w.u64(l.fallbacks as u64);
     let t = &sim.totals;
-    for v in [t.pressure_iterations, t.viscous_iterations, t.pressure_iterations_max, t.filled, t.merged] {
+    for v in [
+        t.pressure_iterations,
+        t.viscous_iterations,
+        t.pressure_iterations_max,
+        t.filled,
+        t.merged,
+    ] {
         w.u64(v);
     }
-    w.f64s(sim.history.iter().flat_map(|h| [h[0], h[1]]).collect::<Vec<_>>().into_iter());
+    w.f64s(
+        sim.history
+            .iter()
+            .flat_map(|h| [h[0], h[1]])
+            .collect::<Vec<_>>()
+            .into_iter(),
+    );
     let (fact, count) = sim.solver_state();
     w.u64(count as u64);
     match fact {
@@ -157,20 +185,41 @@ pub fn restore(bytes: &[u8]) -> Result<Simulation, EngineError> {
     let v = pairs(r.f64s()?);
     let p = r.f64s()?;
     let phase = r.bytes()?.to_vec();
+    let phi = r.f64s()?;
     let wall_normal = pairs(r.f64s()?);
     let wall_bc = r
         .bytes()?
         .iter()
-        .map(|b| WallBc::from_u8(*b).ok_or_else(|| EngineError::Checkpoint("wall condition".into())))
+        .map(|b| {
+            WallBc::from_u8(*b).ok_or_else(|| EngineError::Checkpoint("wall condition".into()))
+        })
         .collect::<Result<Vec<_>, _>>()?;
     let n = x.len();
-    if v.len() != n || p.len() != n || phase.len() != n || wall_normal.len() != n_wall || wall_bc.len() != n_wall || n_wall > n {
-        return Err(EngineError::Checkpoint("inconsistent particle arrays".into()));
+    if v.len() != n
+        || p.len() != n
+        || phase.len() != n
+        || phi.len() != n
+        || wall_normal.len() != n_wall
+        || wall_bc.len() != n_wall
+        || n_wall > n
+    {
+        return Err(EngineError::Checkpoint(
+            "inconsistent particle arrays".into(),
+        ));
     }
     if phase.iter().any(|&ph| ph as usize >= scene.phases.len()) {
         return Err(EngineError::Checkpoint("phase index out of range".into()));
     }
-    let parts = Particles { x, v, p, phase, n_wall, wall_normal, wall_bc };
+    let parts = Particles {
+        x,
+        v,
+        p,
+        phase,
+        phi,
+        n_wall,
+        wall_normal,
+        wall_bc,
+    };
     let mut sim = Simulation::with_particles(&scene, parts);
     sim.time = time;
     sim.step = step;
@@ -213,14 +262,25 @@ pub fn restore(bytes: &[u8]) -> Result<Simulation, EngineError> {
         let row_ptr: Vec<usize> = r.f64s()?.into_iter().map(|x| x as usize).collect();
         let col: Vec<u32> = r.f64s()?.into_iter().map(|x| x as u32).collect();
         let val = r.f64s()?;
-        if row_ptr.len() != n + 1 || col.len() != val.len() || row_ptr.last() != Some(&col.len()) || col.iter().any(|&c| c as usize >= n) {
-            return Err(EngineError::Checkpoint("inconsistent preconditioner matrix".into()));
+        if row_ptr.len() != n + 1
+            || col.len() != val.len()
+            || row_ptr.last() != Some(&col.len())
+            || col.iter().any(|&c| c as usize >= n)
+        {
+            return Err(EngineError::Checkpoint(
+                "inconsistent preconditioner matrix".into(),
+            ));
         }
-        Some(Csr { n, row_ptr, col, val })
+        Some(Csr {
+            n,
+            row_ptr,
+            col,
+            val,
+        })
     } else {
         None
     };
     sim.restore_solver(factored, count)?;
-    
+
     Ok(sim)
 }

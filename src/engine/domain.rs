@@ -60,7 +60,8 @@ impl Box2 {
 
     /// True when `x` lies inside the closed box (with tolerance `tol` on non-periodic axes).
     pub fn contains(&self, x: Vec2, tol: f64) -> bool {
-        (0..DIM).all(|k| self.periodic[k] || (x[k] >= self.min[k] - tol && x[k] <= self.max[k] + tol))
+        (0..DIM)
+            .all(|k| self.periodic[k] || (x[k] >= self.min[k] - tol && x[k] <= self.max[k] + tol))
     }
 }
 

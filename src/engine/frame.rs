@@ -61,8 +61,16 @@ impl Frame {
             time: sim.time,
             positions,
             fields: vec![
-                Field { name: "velocity", components: 2, values: vel },
-                Field { name: "pressure", components: 1, values: pre },
+                Field {
+                    name: "velocity",
+                    components: 2,
+                    values: vel,
+                },
+                Field {
+                    name: "pressure",
+                    components: 1,
+                    values: pre,
+                },
             ],
             phase: sim.is_multiphase().then(|| p.phase[nw..].to_vec()),
         }
@@ -78,7 +86,7 @@ impl Frame {
         let _ = writeln!(s, "<Piece NumberOfPoints=\"{n}\" NumberOfCells=\"{n}\">");
         s.push_str("<PointData>\n");
         for f in &self.fields {
-            let _ = write!(s, "<DataArray type=\"Float32\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"ascii\">\n", f.name, if f.components == 2 { 3 } else { 1 });
+            let _ = writeln!(s, "<DataArray type=\"Float32\" Name=\"{}\" NumberOfComponents=\"{}\" format=\"ascii\">", f.name, if f.components == 2 { 3 } else { 1 });
             for i in 0..n {
                 if f.components == 2 {
                     let _ = write!(s, "{} {} 0 ", f.values[2 * i], f.values[2 * i + 1]);
@@ -97,13 +105,20 @@ impl Frame {
         }
         s.push_str("</PointData>\n<Points>\n<DataArray type=\"Float32\" NumberOfComponents=\"3\" format=\"ascii\">\n");
         for i in 0..n {
-            let _ = write!(s, "{} {} 0 ", self.positions[2 * i], self.positions[2 * i + 1]);
+            let _ = write!(
+                s,
+                "{} {} 0 ",
+                self.positions[2 * i],
+                self.positions[2 * i + 1]
+            );
         }
         s.push_str("\n</DataArray>\n</Points>\n<Cells>\n<DataArray type=\"Int32\" Name=\"connectivity\" format=\"ascii\">\n");
         for i in 0..n {
             let _ = write!(s, "{i} ");
         }
-        s.push_str("\n</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n");
+        s.push_str(
+            "\n</DataArray>\n<DataArray type=\"Int32\" Name=\"offsets\" format=\"ascii\">\n",
+        );
         for i in 0..n {
             let _ = write!(s, "{} ", i + 1);
         }

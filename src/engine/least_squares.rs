@@ -65,7 +65,14 @@ pub fn kernel(q2: f64) -> f64 {
 /// Taylor basis at scaled offset d.
 #[inline]
 pub fn basis(d: Vec2) -> Vector6<f64> {
-    Vector6::new(1.0, d[0], d[1], 0.5 * d[0] * d[0], d[0] * d[1], 0.5 * d[1] * d[1])
+    Vector6::new(
+        1.0,
+        d[0],
+        d[1],
+        0.5 * d[0] * d[0],
+        d[0] * d[1],
+        0.5 * d[1] * d[1],
+    )
 }
 
 /// Normal matrix of particle i and the condition estimate from its Cholesky factor.

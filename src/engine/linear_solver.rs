@@ -86,7 +86,9 @@ impl Ilu0 {
                 }
             }
             if diag[i] == usize::MAX {
-                return Err(SolverError::Factorisation(format!("no diagonal in row {i}")));
+                return Err(SolverError::Factorisation(format!(
+                    "no diagonal in row {i}"
+                )));
             }
         }
         let mut pos = vec![usize::MAX; n];
@@ -183,6 +185,7 @@ impl Preconditioner for SparseLu {
 
 /// Right-preconditioned restarted GMRES(m) with modified Gram-Schmidt; x holds the initial
 /// guess (warm start) and the answer. Converged when |b - A x| <= tol |b|.
+#[allow(clippy::too_many_arguments)]
 pub fn gmres(
     a: &Csr,
     b: &[f64],
@@ -387,7 +390,7 @@ pub fn bicgstab(
 }
 
 /// Relative diagonal shift of the kept LU (see [`SystemSolver::refactor`]).
-const LU_SHIFT: f64 = 0.0;
+const LU_SHIFT: f64 = 1e-8;
 
 /// Which preconditioner a system keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -456,7 +459,11 @@ impl SystemSolver {
     }
 
     /// Restore the preconditioner from a saved matrix (checkpoint restore).
-    pub fn restore(&mut self, factored: Option<Csr>, factorisations: usize) -> Result<(), SolverError> {
+    pub fn restore(
+        &mut self,
+        factored: Option<Csr>,
+        factorisations: usize,
+    ) -> Result<(), SolverError> {
         if let Some(m) = factored {
             self.refactor(&m)?;
         }
@@ -465,7 +472,13 @@ impl SystemSolver {
     }
 
     /// Solve A x = b from the warm start in x; `atol` is an absolute residual floor (see [`gmres`]).
-    pub fn solve(&mut self, a: &Csr, b: &[f64], x: &mut [f64], atol: f64) -> Result<SolveStats, SolverError> {
+    pub fn solve(
+        &mut self,
+        a: &Csr,
+        b: &[f64],
+        x: &mut [f64],
+        atol: f64,
+    ) -> Result<SolveStats, SolverError> {
         match self.kind {
             PcKind::Ilu0 => {
                 let pc = match Ilu0::new(a) {

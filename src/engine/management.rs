@@ -59,6 +59,7 @@ pub fn manage(
                 let (vi, vj) = (parts.v[i], parts.v[j]);
                 parts.v[i] = [0.5 * (vi[0] + vj[0]), 0.5 * (vi[1] + vj[1])];
                 parts.p[i] = 0.5 * (parts.p[i] + parts.p[j]);
+                parts.phi[i] = 0.5 * (parts.phi[i] + parts.phi[j]);
                 removed[j] = true;
                 stats.merged += 1;
                 break;
@@ -68,7 +69,7 @@ pub fn manage(
     // Holes, probed around each (surviving) fluid particle on the current lists.
     let r = HOLE_FACTOR * h;
     let r2 = r * r * (1.0 - 1e-9);
-    let mut added: Vec<(Vec2, Vec2, f64, u8)> = Vec::new();
+    let mut added: Vec<(Vec2, Vec2, f64, f64, u8)> = Vec::new();
     for i in nw..n {
         if removed[i] {
             continue;
@@ -96,7 +97,10 @@ pub fn manage(
                 continue;
             }
             let xw = domain.wrap(xc);
-            if added.iter().any(|(y, ..)| norm2(domain.offset(*y, xw)) < r2) {
+            if added
+                .iter()
+                .any(|(y, ..)| norm2(domain.offset(*y, xw)) < r2)
+            {
                 continue;
             }
             // Taylor polynomial of particle i evaluated at the offset.
@@ -116,7 +120,12 @@ pub fn manage(
             };
             let v = [eval(&|j| parts.v[j][0]), eval(&|j| parts.v[j][1])];
             let p = eval(&|j| parts.p[j]);
-            added.push((xw, v, p, parts.phase[i]));
+            // phi from the fit, but never of the other sign than the label it gets.
+            let mut phi = eval(&|j| parts.phi[j]);
+            if parts.phi[i] != 0.0 && phi.signum() != parts.phi[i].signum() {
+                phi = parts.phi[i];
+            }
+            added.push((xw, v, p, phi, parts.phase[i]));
             stats.filled += 1;
         }
     }
@@ -142,11 +151,17 @@ pub fn manage(
             k += 1;
             keep[k - 1]
         });
+        k = 0;
+        parts.phi.retain(|_| {
+            k += 1;
+            keep[k - 1]
+        });
     }
-    for (x, v, p, ph) in added {
+    for (x, v, p, phi, ph) in added {
         parts.x.push(x);
         parts.v.push(v);
         parts.p.push(p);
+        parts.phi.push(phi);
         parts.phase.push(ph);
     }
     stats
@@ -156,6 +171,107 @@ pub fn manage(
 /// from every wall.
 fn inside_fluid(domain: &Box2, x: Vec2, clearance: f64) -> bool {
     (0..2).all(|k| {
-        domain.periodic[k] || (x[k] >= domain.min[k] + clearance && x[k] <= domain.max[k] - clearance)
+        domain.periodic[k]
+            || (x[k] >= domain.min[k] + clearance && x[k] <= domain.max[k] - clearance)
     })
+}
+
+/// Particle shifting (METHOD.md 5c; Xu et al. 2009 form): after the move, every fluid particle is
+/// displaced by
+///     ds_i = C max|v| dt sum_j (rbar_i / r_ij)^2 e_ij,    e_ij = (x_i - x_j) / r_ij,
+/// over its neighbours (walls included), rbar_i the mean neighbour distance; within |phi| < 2h
+/// only the part tangential to the interface is kept (nothing crosses an interface). The fields
+/// follow to first order, f += ds . grad f (v, p, phi), so the shift moves the sampling points,
+/// not the fluid. This keeps the cloud from clumping along stretching directions, where the
+/// least-squares fits degrade and the projection loses stability.
+#[allow(clippy::too_many_arguments)]
+pub fn shift(
+    parts: &mut Particles,
+    nb: &Neighbours,
+    st: &Stencils,
+    domain: &Box2,
+    h: f64,
+    coefficient: f64,
+    vmax_dt: f64,
+    multiphase: bool,
+) {
+    let n = parts.len();
+    let nw = parts.n_wall;
+    let alpha = coefficient * vmax_dt;
+    if alpha == 0.0 {
+        return;
+    }
+    let mut ds = vec![[0.0f64; 2]; n];
+    for (i, dsi) in ds.iter_mut().enumerate().skip(nw) {
+        let range = nb.range(i);
+        let cnt = range.len().saturating_sub(1);
+        if cnt == 0 {
+            continue;
+        }
+        let mut rbar = 0.0;
+        for e in range.clone().skip(1) {
+            rbar += norm2(nb.offset[e]).sqrt();
+        }
+        rbar /= cnt as f64;
+        let mut s = [0.0; 2];
+        for e in range.skip(1) {
+            let d = nb.offset[e];
+            let r = norm2(d).sqrt().max(1e-12 * h);
+            let f = (rbar / r).powi(2) / r;
+            s[0] -= f * d[0];
+            s[1] -= f * d[1];
+        }
+        *dsi = [alpha * s[0], alpha * s[1]];
+    }
+    // Gradients on the cloud the lists describe.
+    let grad = |f: &dyn Fn(usize) -> f64, i: usize| -> Vec2 {
+        let mut g = [0.0; 2];
+        for e in nb.range(i) {
+            let fj = f(nb.index[e] as usize);
+            g[0] += st.coef[e][1] * fj;
+            g[1] += st.coef[e][2] * fj;
+        }
+        g
+    };
+    let mut upd = vec![([0.0f64; 2], 0.0f64, 0.0f64); n];
+    for i in nw..n {
+        let mut d = ds[i];
+        let gphi = if multiphase {
+            grad(&|j| parts.phi[j], i)
+        } else {
+            [0.0; 2]
+        };
+        if multiphase && parts.phi[i].abs() < 2.0 * h {
+            let g2 = norm2(gphi);
+            if g2 > 0.0 {
+                let dn = (d[0] * gphi[0] + d[1] * gphi[1]) / g2;
+                d = [d[0] - dn * gphi[0], d[1] - dn * gphi[1]];
+            }
+        }
+        // Never more than a tenth of h in one step.
+        let len = norm2(d).sqrt();
+        if len > 0.1 * h {
+            d = [d[0] * 0.1 * h / len, d[1] * 0.1 * h / len];
+        }
+        ds[i] = d;
+        let gu = grad(&|j| parts.v[j][0], i);
+        let gv = grad(&|j| parts.v[j][1], i);
+        let gp = grad(&|j| parts.p[j], i);
+        upd[i] = (
+            [d[0] * gu[0] + d[1] * gu[1], d[0] * gv[0] + d[1] * gv[1]],
+            d[0] * gp[0] + d[1] * gp[1],
+            d[0] * gphi[0] + d[1] * gphi[1],
+        );
+    }
+    for i in nw..n {
+        let (dv, dp, dphi) = upd[i];
+        let x = parts.x[i];
+        parts.x[i] = domain.wrap([x[0] + ds[i][0], x[1] + ds[i][1]]);
+        parts.v[i][0] += dv[0];
+        parts.v[i][1] += dv[1];
+        parts.p[i] += dp;
+        if multiphase {
+            parts.phi[i] += dphi;
+        }
+    }
 }

@@ -10,6 +10,7 @@ pub mod linear_solver;
 pub mod management;
 pub mod neighbours;
 pub mod particles;
+pub mod poisson;
 pub mod pressure;
 pub mod run;
 pub mod simulation;

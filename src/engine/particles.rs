@@ -43,6 +43,9 @@ pub struct Particles {
     pub p: Vec<f64>,
     /// Phase index of each particle (walls: 0, unused).
     pub phase: Vec<u8>,
+    /// Carried signed distance to the interface (m), positive inside the non-background phases
+    /// (METHOD.md 5b); zero for one-phase scenes. Its sign is the label's at creation.
+    pub phi: Vec<f64>,
     /// Number of wall particles (they come first).
     pub n_wall: usize,
     /// Unit normal of each wall particle, pointing out of the fluid into the wall.
@@ -238,9 +241,22 @@ pub fn initial_particles(scene: &Scene) -> Particles {
     pts.x.extend(fluid_x);
     let n = pts.x.len();
     pts.phase = (0..n)
-        .map(|i| if i < n_wall { 0 } else { phase_at(scene, pts.x[i]) })
+        .map(|i| {
+            if i < n_wall {
+                0
+            } else {
+                phase_at(scene, pts.x[i])
+            }
+        })
         .collect();
     pts.p = vec![0.0; n];
+    pts.phi = if scene.is_multiphase() {
+        (0..n)
+            .map(|i| signed_distance(scene, &dom, pts.x[i]))
+            .collect()
+    } else {
+        vec![0.0; n]
+    };
     pts.v = (0..n)
         .map(|i| {
             if i < n_wall {
@@ -264,5 +280,77 @@ pub fn initial_velocity(scene: &Scene, dom: &Box2, x: Vec2) -> Vec2 {
                 amplitude * (k * xs).sin() * (k * ys).cos(),
             ]
         }
+    }
+}
+
+/// Signed distance to the boundary of one shape (positive inside). Rectangle sides that lie on
+/// or beyond a wall are moved out of reach: a side along a wall is not an interface.
+/// (Distances across a periodic side are not wrapped: shapes are taken inside one period.) The ellipse
+/// uses the first-order distance f / |grad f| of f = |(x - c) / r| - 1.
+pub fn shape_distance(shape: &Shape, dom: &Box2, x: Vec2) -> f64 {
+    match shape {
+        Shape::Rectangle { min, max } => {
+            let far = 10.0 * (dom.extent()[0] + dom.extent()[1]);
+            let mut lo = [min[0], min[1]];
+            let mut hi = [max[0], max[1]];
+            for k in 0..2 {
+                let tol = 1e-12 * dom.extent()[k];
+                let (at_lo, at_hi) = (lo[k] <= dom.min[k] + tol, hi[k] >= dom.max[k] - tol);
+                // A wall side is not an interface; on a periodic axis a rectangle that spans the
+                // whole period has no side at all.
+                if dom.periodic[k] {
+                    if at_lo && at_hi {
+                        lo[k] = dom.min[k] - far;
+                        hi[k] = dom.max[k] + far;
+                    }
+                } else {
+                    if at_lo {
+                        lo[k] = dom.min[k] - far;
+                    }
+                    if at_hi {
+                        hi[k] = dom.max[k] + far;
+                    }
+                }
+            }
+            let d = [
+                (lo[0] - x[0]).max(x[0] - hi[0]),
+                (lo[1] - x[1]).max(x[1] - hi[1]),
+            ];
+            let outside = (d[0].max(0.0).powi(2) + d[1].max(0.0).powi(2)).sqrt();
+            let inside = d[0].max(d[1]).min(0.0);
+            -(outside + inside)
+        }
+        Shape::Circle { center, radius } => {
+            radius - ((x[0] - center[0]).powi(2) + (x[1] - center[1]).powi(2)).sqrt()
+        }
+        Shape::Ellipse { center, radii } => {
+            let q = [(x[0] - center[0]) / radii[0], (x[1] - center[1]) / radii[1]];
+            let r = (q[0] * q[0] + q[1] * q[1]).sqrt();
+            if r == 0.0 {
+                return radii[0].min(radii[1]);
+            }
+            let g = [q[0] / (r * radii[0]), q[1] / (r * radii[1])];
+            -(r - 1.0) / (g[0] * g[0] + g[1] * g[1]).sqrt()
+        }
+    }
+}
+
+/// Signed distance to the interface of the scene's regions, positive in the non-background
+/// phases: regions are combined in order (a non-background region is a union, a background
+/// region a subtraction), as the phase labels are.
+pub fn signed_distance(scene: &Scene, dom: &Box2, x: Vec2) -> f64 {
+    let mut phi = f64::NEG_INFINITY;
+    for r in &scene.regions {
+        let d = shape_distance(&r.shape, dom, x);
+        if scene.phase_index(&r.phase).unwrap_or(0) != 0 {
+            phi = phi.max(d);
+        } else {
+            phi = phi.min(-d);
+        }
+    }
+    if phi.is_finite() {
+        phi
+    } else {
+        -(dom.extent()[0] + dom.extent()[1])
     }
 }

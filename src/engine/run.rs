@@ -112,7 +112,11 @@ pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
     let mut status = Status::Completed;
     let mut reason = None;
     let mut last: Option<(Record, CaseValues)> = None;
-    fn emit(sim: &mut Simulation, obs: &mut dyn Observer, last: &mut Option<(Record, CaseValues)>) -> Result<(), String> {
+    fn emit(
+        sim: &mut Simulation,
+        obs: &mut dyn Observer,
+        last: &mut Option<(Record, CaseValues)>,
+    ) -> Result<(), String> {
         let (rec, cv) = record(sim);
         let k = sim.next_output;
         obs.output(sim, k, &rec)?;

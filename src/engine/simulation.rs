@@ -15,7 +15,9 @@ use super::linear_solver::{PcKind, SolveStats, SystemSolver};
 use super::management::{manage, ManagementStats};
 use super::neighbours::Neighbours;
 use super::particles::{domain_of, initial_particles, lattice_spacing, Particles, WallBc};
-use super::pressure::{self, classic::Classic, compatible::Compatible, PressureEquation, PressureInput, Projector};
+use super::pressure::{
+    self, classic::Classic, compatible::Compatible, PressureEquation, PressureInput, Projector,
+};
 use super::sparse::Csr;
 use super::timestep::{choose_dt, DtLimit};
 use super::viscous::{Viscous, ViscousInput};
@@ -123,6 +125,10 @@ pub struct Simulation {
     mu: Vec<f64>,
     grad_mu: Vec<Vec2>,
     vrhs: Vec<Vec2>,
+    /// Body-force density per particle (N/m^3).
+    force: Vec<Vec2>,
+    grad_phi: Vec<Vec2>,
+    grad_rho: Vec<Vec2>,
     vstar: Vec<Vec2>,
     source: Vec<Vec2>,
     projector: Vec<Projector>,
@@ -213,6 +219,9 @@ impl Simulation {
             mu: Vec::new(),
             grad_mu: Vec::new(),
             vrhs: Vec::new(),
+            force: Vec::new(),
+            grad_phi: Vec::new(),
+            grad_rho: Vec::new(),
             vstar: Vec::new(),
             source: Vec::new(),
             projector: Vec::new(),
@@ -341,7 +350,9 @@ impl Simulation {
         if self.management_on {
             let clearance = 0.5 * self.dx;
             let h = self.h;
-            let m = self.timed(stage::MANAGEMENT, |s| manage(&mut s.parts, &s.nb, &s.st, &s.domain, h, clearance));
+            let m = self.timed(stage::MANAGEMENT, |s| {
+                manage(&mut s.parts, &s.nb, &s.st, &s.domain, h, clearance)
+            });
             if m.filled + m.merged > 0 {
                 self.lists_valid = false;
                 self.ensure_lists();
@@ -360,7 +371,10 @@ impl Simulation {
                 FitQuality::Isolated => {
                     return Err(self.diverged(
                         "isolated_particle",
-                        format!("a fluid particle has {} neighbours: the cloud broke up", self.nb.range(i).len()),
+                        format!(
+                            "a fluid particle has {} neighbours: the cloud broke up",
+                            self.nb.range(i).len()
+                        ),
                         Some(self.parts.x[i]),
                     ))
                 }
@@ -386,19 +400,20 @@ impl Simulation {
         // Incremental pressure correction: the predictor carries the old pressure gradient, so a
         // discrete equilibrium (G p = rho g) stays one and no-slip walls do not leave a splitting
         // error in the boundary layer; the projection then solves for the new pressure.
-        let g = self.gravity.unwrap_or([0.0, 0.0]);
+        self.body_force();
         self.vrhs.resize(n, [0.0; 2]);
         self.source.resize(n, [0.0; 2]);
         self.grad_p.resize(n, [0.0; 2]);
         self.st.gradient(&self.nb, &self.parts.p, &mut self.grad_p);
         {
-            let (parts, rho, gp) = (&self.parts, &self.rho, &self.grad_p);
+            let (parts, rho, gp, force) = (&self.parts, &self.rho, &self.grad_p, &self.force);
             let lag = self.multiphase && self.viscous_on;
             let (nb, st, gmu) = (&self.nb, &self.st, &self.grad_mu);
             self.vrhs.par_iter_mut().enumerate().for_each(|(i, r)| {
                 let v = parts.v[i];
                 let f = dt / rho[i];
-                *r = [v[0] + dt * g[0] - f * gp[i][0], v[1] + dt * g[1] - f * gp[i][1]];
+                let fb = force[i];
+                *r = [v[0] + f * (fb[0] - gp[i][0]), v[1] + f * (fb[1] - gp[i][1])];
                 if lag && !parts.is_wall(i) {
                     // (dt/rho) grad mu . d_c v^n, from the LS gradient of v^n.
                     let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
@@ -416,10 +431,7 @@ impl Simulation {
                     r[1] += f * (gm[0] * gu[1] + gm[1] * gv[1]);
                 }
             });
-            self.source
-                .par_iter_mut()
-                .enumerate()
-                .for_each(|(i, s)| *s = [rho[i] * g[0], rho[i] * g[1]]);
+            self.source.copy_from_slice(&self.force);
         }
         // Predictor.
         self.vstar.resize(n, [0.0; 2]);
@@ -469,12 +481,18 @@ impl Simulation {
                 source: &self.source,
                 projector: &self.projector,
             };
-            pressure::assemble_bordered(self.pressure_eq.as_ref(), &inp, &mut self.pa, &mut self.pb);
+            pressure::assemble_bordered(
+                self.pressure_eq.as_ref(),
+                &inp,
+                &mut self.pa,
+                &mut self.pb,
+            );
             let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
             self.psol.clear();
             self.psol.extend_from_slice(&self.parts.p);
             self.psol.push(self.last.gauge_lambda);
-            self.pressure_solver.solve(&self.pa, &self.pb, &mut self.psol, atol)
+            self.pressure_solver
+                .solve(&self.pa, &self.pb, &mut self.psol, atol)
         };
         if let Some(k) = self.stages.iter().position(|s| *s == stage::PRESSURE) {
             self.stage_seconds[k] += t0.elapsed().as_secs_f64();
@@ -519,7 +537,11 @@ impl Simulation {
             !(v[0].is_finite() && v[1].is_finite() && self.parts.p[i].is_finite())
         }) {
             let x = self.parts.x[i];
-            return Err(self.diverged("non_finite", "velocity or pressure is not finite".into(), Some(x)));
+            return Err(self.diverged(
+                "non_finite",
+                "velocity or pressure is not finite".into(),
+                Some(x),
+            ));
         }
         // Motion.
         let t0 = Instant::now();
@@ -530,13 +552,33 @@ impl Simulation {
                 *xi = dom.wrap([xi[0] + dt * vi[0], xi[1] + dt * vi[1]]);
             });
         }
+        if self.management_on && self.scene.scheme.shifting > 0.0 {
+            let vmax_new = self.parts.v[nw..]
+                .iter()
+                .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
+                .fold(0.0, f64::max);
+            super::management::shift(
+                &mut self.parts,
+                &self.nb,
+                &self.st,
+                &dom,
+                self.h,
+                self.scene.scheme.shifting,
+                vmax_new * dt,
+                self.multiphase,
+            );
+        }
         if let Some(k) = self.stages.iter().position(|s| *s == stage::MOTION) {
             self.stage_seconds[k] += t0.elapsed().as_secs_f64();
         }
         self.lists_valid = false;
         if let Some(i) = (nw..n).find(|&i| !dom.contains(self.parts.x[i], 0.0)) {
             let x = self.parts.x[i];
-            return Err(self.diverged("left_domain", "a fluid particle crossed a wall".into(), Some(x)));
+            return Err(self.diverged(
+                "left_domain",
+                "a fluid particle crossed a wall".into(),
+                Some(x),
+            ));
         }
         self.time += dt;
         if (self.time - t_out).abs() <= 1e-9 * self.scene.output_interval() {
@@ -544,10 +586,96 @@ impl Simulation {
         }
         self.step += 1;
         self.totals.pressure_iterations += info.pressure.iterations as u64;
-        self.totals.pressure_iterations_max = self.totals.pressure_iterations_max.max(info.pressure.iterations as u64);
-        self.totals.viscous_iterations += (info.viscous[0].iterations + info.viscous[1].iterations) as u64;
+        self.totals.pressure_iterations_max = self
+            .totals
+            .pressure_iterations_max
+            .max(info.pressure.iterations as u64);
+        self.totals.viscous_iterations +=
+            (info.viscous[0].iterations + info.viscous[1].iterations) as u64;
         self.last = info;
         Ok(info)
+    }
+
+    /// The body-force density F per particle (N/m^3).
+    ///
+    /// One phase: F = rho g. Several phases (balanced-force gravity, the analogue of moving the
+    /// curvature to the interface in METHOD.md 5b): with rho g = grad(rho g.x) - (g.x) grad rho and
+    /// g.x taken at the foot point x_F = x - phi grad phi / |grad phi|^2 on the interface,
+    ///     F_i = sum_j G_ij rho_j g.(x_j - x_i) + (g . phi_i grad phi_i / |grad phi_i|^2) (G rho)_i,
+    /// which is rho g in the bulk and, for a flat interface (g.x_F constant), the exact discrete
+    /// gradient G(rho (g.x - g.x_F)): the compatible projection then holds a stratified fluid at
+    /// rest to round-off, where plain rho g leaves a current (the LS gradient of a pressure cannot
+    /// equal a smeared rho g everywhere). Offsets only: periodic sides need no special case.
+    fn body_force(&mut self) {
+        let n = self.parts.len();
+        self.force.resize(n, [0.0; 2]);
+        let Some(g) = self.gravity else {
+            self.force.iter_mut().for_each(|f| *f = [0.0; 2]);
+            return;
+        };
+        if !self.multiphase {
+            for (f, r) in self.force.iter_mut().zip(&self.rho) {
+                *f = [r * g[0], r * g[1]];
+            }
+            return;
+        }
+        self.extrapolate_phi_to_walls();
+        self.grad_phi.resize(n, [0.0; 2]);
+        self.grad_rho.resize(n, [0.0; 2]);
+        self.st
+            .gradient(&self.nb, &self.parts.phi, &mut self.grad_phi);
+        self.st.gradient(&self.nb, &self.rho, &mut self.grad_rho);
+        let (nb, st, rho, phi, gphi, grho) = (
+            &self.nb,
+            &self.st,
+            &self.rho,
+            &self.parts.phi,
+            &self.grad_phi,
+            &self.grad_rho,
+        );
+        self.force.par_iter_mut().enumerate().for_each(|(i, f)| {
+            let mut a = [0.0; 2];
+            for e in nb.range(i) {
+                let j = nb.index[e] as usize;
+                let off = nb.offset[e];
+                let w = rho[j] * (g[0] * off[0] + g[1] * off[1]);
+                a[0] += st.coef[e][1] * w;
+                a[1] += st.coef[e][2] * w;
+            }
+            let gp = gphi[i];
+            let g2 = gp[0] * gp[0] + gp[1] * gp[1];
+            if g2 > 1e-12 {
+                let s = phi[i] * (g[0] * gp[0] + g[1] * gp[1]) / g2;
+                a[0] += s * grho[i][0];
+                a[1] += s * grho[i][1];
+            }
+            *f = a;
+        });
+    }
+
+    /// phi at wall particles: a first-order least-squares fit over the fluid neighbours (exact
+    /// for a flat interface), so wall rows see the same level set as the fluid.
+    fn extrapolate_phi_to_walls(&mut self) {
+        let nw = self.parts.n_wall;
+        let h = self.h;
+        for i in 0..nw {
+            let mut m = nalgebra::Matrix3::<f64>::zeros();
+            let mut r = nalgebra::Vector3::<f64>::zeros();
+            for e in self.nb.range(i) {
+                let j = self.nb.index[e] as usize;
+                if j < nw {
+                    continue;
+                }
+                let d = [self.nb.offset[e][0] / h, self.nb.offset[e][1] / h];
+                let p = nalgebra::Vector3::new(1.0, d[0], d[1]);
+                let w = self.st.weight[e];
+                m += w * p * p.transpose();
+                r += w * self.parts.phi[j] * p;
+            }
+            if let Some(ch) = m.cholesky() {
+                self.parts.phi[i] = ch.solve(&r)[0];
+            }
+        }
     }
 
     /// The pressure that balances the body force at t = 0: the projection of S g,
@@ -555,15 +683,19 @@ impl Simulation {
     /// starts (and stays) at rest instead of settling through a transient.
     fn initial_pressure(&mut self) -> Result<(), EngineError> {
         let n = self.parts.len();
-        let g = self.gravity.unwrap_or([0.0, 0.0]);
+        self.body_force();
         self.projector.resize(n, [1.0, 0.0, 0.0, 1.0]);
         self.fill_projectors();
         self.vstar.resize(n, [0.0; 2]);
         self.source.resize(n, [0.0; 2]);
         for i in 0..n {
             let s = self.projector[i];
-            self.vstar[i] = [s[0] * g[0] + s[1] * g[1], s[2] * g[0] + s[3] * g[1]];
-            self.source[i] = [self.rho[i] * g[0], self.rho[i] * g[1]];
+            let a = [
+                self.force[i][0] / self.rho[i],
+                self.force[i][1] / self.rho[i],
+            ];
+            self.vstar[i] = [s[0] * a[0] + s[1] * a[1], s[2] * a[0] + s[3] * a[1]];
+            self.source[i] = self.force[i];
         }
         let inp = PressureInput {
             nb: &self.nb,
@@ -579,7 +711,10 @@ impl Simulation {
         let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
         self.psol.clear();
         self.psol.resize(n + 1, 0.0);
-        match self.pressure_solver.solve(&self.pa, &self.pb, &mut self.psol, atol) {
+        match self
+            .pressure_solver
+            .solve(&self.pa, &self.pb, &mut self.psol, atol)
+        {
             Ok(_) => {
                 self.parts.p.copy_from_slice(&self.psol[..n]);
                 self.last.gauge_lambda = self.psol[n];
@@ -624,11 +759,18 @@ impl Simulation {
 
     /// Internal parts for checkpointing.
     pub(crate) fn solver_state(&self) -> (Option<&Csr>, usize) {
-        (self.pressure_solver.factored.as_ref(), self.pressure_solver.factorisations)
+        (
+            self.pressure_solver.factored.as_ref(),
+            self.pressure_solver.factorisations,
+        )
     }
 
     /// Restore solver state from a checkpoint.
-    pub(crate) fn restore_solver(&mut self, factored: Option<Csr>, count: usize) -> Result<(), EngineError> {
+    pub(crate) fn restore_solver(
+        &mut self,
+        factored: Option<Csr>,
+        count: usize,
+    ) -> Result<(), EngineError> {
         self.pressure_solver
             .restore(factored, count)
             .map_err(|e| EngineError::Checkpoint(e.to_string()))

@@ -99,7 +99,9 @@ pub fn norm(a: &[f64]) -> f64 {
 
 /// y += alpha x.
 pub fn axpy(alpha: f64, x: &[f64], y: &mut [f64]) {
-    y.par_iter_mut().zip(x).for_each(|(yi, xi)| *yi += alpha * xi);
+    y.par_iter_mut()
+        .zip(x)
+        .for_each(|(yi, xi)| *yi += alpha * xi);
 }
 
 /// Deterministic sum of a slice.

@@ -40,7 +40,14 @@ impl DtLimit {
 }
 
 /// Choose dt at time `t` with the next output at `t_out`.
-pub fn choose_dt(scene: &Scene, h: f64, vmax: f64, gravity: Option<Vec2>, t: f64, t_out: f64) -> (f64, DtLimit) {
+pub fn choose_dt(
+    scene: &Scene,
+    h: f64,
+    vmax: f64,
+    gravity: Option<Vec2>,
+    t: f64,
+    t_out: f64,
+) -> (f64, DtLimit) {
     let mut dt = f64::INFINITY;
     let mut lim = DtLimit::Output;
     if vmax > 0.0 {

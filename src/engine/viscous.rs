@@ -58,7 +58,11 @@ impl Viscous {
     }
 
     /// Solve for v* (written into `vstar`); returns the stats of both components.
-    pub fn solve(&mut self, inp: &ViscousInput<'_>, vstar: &mut [Vec2]) -> Result<[SolveStats; 2], SolverError> {
+    pub fn solve(
+        &mut self,
+        inp: &ViscousInput<'_>,
+        vstar: &mut [Vec2],
+    ) -> Result<[SolveStats; 2], SolverError> {
         let n = inp.parts.len();
         let free_slip = inp.parts.wall_bc.contains(&WallBc::FreeSlip);
         let comps = if free_slip { 2 } else { 1 };

@@ -316,6 +316,16 @@ pub struct Scheme {
     /// Relative tolerance of the linear solves (default 1e-10).
     #[serde(default)]
     pub solver_tolerance: Option<f64>,
+    /// Particle-shifting coefficient C (METHOD.md 5c found 0.5 for a high-density-ratio drop);
+    /// 0, the default, leaves the particles Lagrangian. Shifting stabilises clumping clouds but
+    /// its first-order field transfer adds dissipation (a Taylor-Green vortex decays 1-4 % too
+    /// fast with it).
+    #[serde(default = "default_shifting")]
+    pub shifting: f64,
+}
+
+fn default_shifting() -> f64 {
+    0.0
 }
 
 impl Default for Scheme {
@@ -324,6 +334,7 @@ impl Default for Scheme {
             pressure: PressureScheme::default(),
             particle_management: true,
             solver_tolerance: None,
+            shifting: default_shifting(),
         }
     }
 }

@@ -63,9 +63,16 @@ fn presets() -> Vec<Preset> {
         Preset {
             info: || PresetInfo {
                 name: "hydrostatic",
-                description: "One fluid at rest in a closed box under gravity: p = rho g depth, v = 0",
+                description:
+                    "One fluid at rest in a closed box under gravity: p = rho g depth, v = 0",
                 params: vec![
-                    p("resolution", 20.0, 8.0, 400.0, "particles across the height"),
+                    p(
+                        "resolution",
+                        20.0,
+                        8.0,
+                        400.0,
+                        "particles across the height",
+                    ),
                     p("height", 1.0, 1e-4, 1e3, "tank height H (m)"),
                     p("density", 1000.0, 1e-3, 1e5, "density (kg/m^3)"),
                     p("viscosity", 1.0, 0.0, 1e3, "dynamic viscosity (Pa s)"),
@@ -90,7 +97,8 @@ fn presets() -> Vec<Preset> {
             },
         },
         Preset {
-            info: || PresetInfo {
+            info: || {
+                PresetInfo {
                 name: "stratified",
                 description: "Two fluids at rest, heavy below, in a closed box under gravity (no surface tension)",
                 params: vec![
@@ -102,6 +110,7 @@ fn presets() -> Vec<Preset> {
                     p("gravity", 9.81, 1e-3, 1e3, "gravity magnitude (m/s^2)"),
                     p("end", 0.2, 1e-6, 1e4, "end time (s)"),
                 ],
+            }
             },
             build: |a| {
                 let h = a["height"];
@@ -122,7 +131,8 @@ fn presets() -> Vec<Preset> {
             },
         },
         Preset {
-            info: || PresetInfo {
+            info: || {
+                PresetInfo {
                 name: "poiseuille",
                 description: "Start-up of plane Poiseuille flow between no-slip walls, driven by a body force along x",
                 params: vec![
@@ -133,6 +143,7 @@ fn presets() -> Vec<Preset> {
                     p("force", 1.0, 1e-6, 1e6, "body force per unit mass along x (m/s^2)"),
                     p("end_viscous_times", 0.25, 1e-3, 10.0, "end time in units of W^2 / nu"),
                 ],
+            }
             },
             build: |a| {
                 let w = a["width"];
@@ -158,12 +169,18 @@ fn presets() -> Vec<Preset> {
                 name: "taylor-green",
                 description: "Taylor-Green vortex in a periodic box, decaying as exp(-2 nu k^2 t)",
                 params: vec![
-                    p("resolution", 32.0, 12.0, 400.0, "particles across the box"),
+                    p("resolution", 40.0, 12.0, 400.0, "particles across the box"),
                     p("length", 1.0, 1e-6, 1e3, "box side L (m)"),
                     p("density", 1.0, 1e-3, 1e5, "density (kg/m^3)"),
                     p("viscosity", 0.05, 1e-6, 1e3, "dynamic viscosity (Pa s)"),
                     p("amplitude", 1.0, 1e-6, 1e3, "velocity amplitude U (m/s)"),
-                    p("end_decay", 1.0, 0.01, 5.0, "end time in units of 1 / (2 nu k^2)"),
+                    p(
+                        "end_decay",
+                        0.5,
+                        0.01,
+                        5.0,
+                        "end time in units of 1 / (2 nu k^2)",
+                    ),
                 ],
             },
             build: |a| {
@@ -195,16 +212,19 @@ pub fn list() -> Vec<PresetInfo> {
 }
 
 /// Build a preset. `params` holds preset parameters (by name) and, for anything else, dotted
-/// scene paths (`time.end`, `phases.0.viscosity`) whose JSON value replaces the preset's.
+/// scene paths (`jitter`, `time.end`, `phases.0.viscosity`) whose JSON value replaces the preset's.
 pub fn build(name: &str, params: &BTreeMap<String, Value>) -> Result<Scene, SceneError> {
     let all = presets();
-    let preset = all.iter().find(|p| (p.info)().name == name).ok_or_else(|| {
-        let names: Vec<_> = all.iter().map(|p| (p.info)().name).collect();
-        SceneError::new(
-            "preset",
-            format!("unknown preset '{name}' (known: {})", names.join(", ")),
-        )
-    })?;
+    let preset = all
+        .iter()
+        .find(|p| (p.info)().name == name)
+        .ok_or_else(|| {
+            let names: Vec<_> = all.iter().map(|p| (p.info)().name).collect();
+            SceneError::new(
+                "preset",
+                format!("unknown preset '{name}' (known: {})", names.join(", ")),
+            )
+        })?;
     let info = (preset.info)();
     let mut values: BTreeMap<&'static str, f64> =
         info.params.iter().map(|q| (q.name, q.default)).collect();
@@ -223,17 +243,9 @@ pub fn build(name: &str, params: &BTreeMap<String, Value>) -> Result<Scene, Scen
                 ));
             }
             values.insert(q.name, v);
-        } else if key.contains('.') {
-            overrides.push((key.clone(), value.clone()));
         } else {
-            let names: Vec<_> = info.params.iter().map(|q| q.name).collect();
-            return Err(SceneError::new(
-                format!("params.{key}"),
-                format!(
-                    "unknown parameter of preset '{name}' (known: {}; or a dotted scene path)",
-                    names.join(", ")
-                ),
-            ));
+            // Anything else is a scene path; the scene parser refuses a field that does not exist.
+            overrides.push((key.clone(), value.clone()));
         }
     }
     let mut doc = (preset.build)(&values);

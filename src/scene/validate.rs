@@ -47,7 +47,10 @@ fn vector(field: &str, v: &[f64], dim: usize) -> R {
     if v.len() != dim {
         return err(
             field,
-            format!("must have {dim} components (the scene's dimension), got {}", v.len()),
+            format!(
+                "must have {dim} components (the scene's dimension), got {}",
+                v.len()
+            ),
         );
     }
     for (k, x) in v.iter().enumerate() {
@@ -279,10 +282,7 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
     positive("time.end", s.time.end)?;
     finite("time.cfl", s.time.cfl)?;
     if s.time.cfl <= 0.0 || s.time.cfl > 1.0 {
-        return err(
-            "time.cfl",
-            format!("must be in (0, 1], got {}", s.time.cfl),
-        );
+        return err("time.cfl", format!("must be in (0, 1], got {}", s.time.cfl));
     }
     if let Some(d) = s.time.dt_max {
         positive("time.dt_max", d)?;
@@ -303,7 +303,10 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
     if let Some(sig) = s.surface_tension {
         finite("surface_tension", sig)?;
         if sig < 0.0 {
-            return err("surface_tension", format!("must not be negative, got {sig}"));
+            return err(
+                "surface_tension",
+                format!("must not be negative, got {sig}"),
+            );
         }
     }
     if let Some(w) = &s.wetting_phase {
@@ -315,7 +318,10 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
     if !(0.0..=0.4).contains(&s.jitter) {
         return err(
             "jitter",
-            format!("must be between 0 and 0.4 (a fraction of spacing), got {}", s.jitter),
+            format!(
+                "must be between 0 and 0.4 (a fraction of spacing), got {}",
+                s.jitter
+            ),
         );
     }
     if let Some(tol) = s.scheme.solver_tolerance {
@@ -326,6 +332,16 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 format!("must be at most 1e-3, got {tol}"),
             );
         }
+    }
+    finite("scheme.shifting", s.scheme.shifting)?;
+    if !(0.0..=2.0).contains(&s.scheme.shifting) {
+        return err(
+            "scheme.shifting",
+            format!(
+                "must be between 0 and 2 (METHOD.md 5c: 0.5), got {}",
+                s.scheme.shifting
+            ),
+        );
     }
     if let Some(case) = &s.case {
         match case {
@@ -357,7 +373,10 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
             }
             Case::TaylorGreen => {
                 if !matches!(s.initial_velocity, InitialVelocity::TaylorGreen { .. }) {
-                    return err("case", "taylor_green needs initial_velocity of type taylor_green");
+                    return err(
+                        "case",
+                        "taylor_green needs initial_velocity of type taylor_green",
+                    );
                 }
                 if s.phases.len() != 1 {
                     return err("case", "taylor_green needs one phase");

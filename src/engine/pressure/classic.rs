@@ -17,7 +17,13 @@ impl PressureEquation for Classic {
         "classic"
     }
 
-    fn row(&self, inp: &PressureInput<'_>, i: usize, acc: &mut RowAccumulator, scratch: &mut Vec<f64>) -> f64 {
+    fn row(
+        &self,
+        inp: &PressureInput<'_>,
+        i: usize,
+        acc: &mut RowAccumulator,
+        scratch: &mut Vec<f64>,
+    ) -> f64 {
         let (nb, st) = (inp.nb, inp.st);
         let mut div = 0.0;
         let mut ginv = [0.0, 0.0];

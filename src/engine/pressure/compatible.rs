@@ -17,7 +17,13 @@ impl PressureEquation for Compatible {
         "compatible"
     }
 
-    fn row(&self, inp: &PressureInput<'_>, i: usize, acc: &mut RowAccumulator, _scratch: &mut Vec<f64>) -> f64 {
+    fn row(
+        &self,
+        inp: &PressureInput<'_>,
+        i: usize,
+        acc: &mut RowAccumulator,
+        _scratch: &mut Vec<f64>,
+    ) -> f64 {
         let (nb, st) = (inp.nb, inp.st);
         if inp.parts.is_wall(i) {
             let n = inp.parts.wall_normal[i];
@@ -37,7 +43,10 @@ impl PressureEquation for Compatible {
             let s = inp.projector[k];
             let r = 1.0 / inp.rho[k];
             // w = D_ik^T S_k / rho_k
-            let w = [(d[0] * s[0] + d[1] * s[2]) * r, (d[0] * s[1] + d[1] * s[3]) * r];
+            let w = [
+                (d[0] * s[0] + d[1] * s[2]) * r,
+                (d[0] * s[1] + d[1] * s[3]) * r,
+            ];
             if w[0] == 0.0 && w[1] == 0.0 {
                 continue;
             }

@@ -48,11 +48,22 @@ pub trait PressureEquation: Send + Sync {
     /// Name shown in summaries.
     fn name(&self) -> &'static str;
     /// Write row i into `acc` (column, value pairs may repeat) and return its right-hand side.
-    fn row(&self, input: &PressureInput<'_>, i: usize, acc: &mut RowAccumulator, scratch: &mut Vec<f64>) -> f64;
+    fn row(
+        &self,
+        input: &PressureInput<'_>,
+        i: usize,
+        acc: &mut RowAccumulator,
+        scratch: &mut Vec<f64>,
+    ) -> f64;
 }
 
 /// Assemble the bordered system of `eq` into `a` and `b` (size n + 1).
-pub fn assemble_bordered(eq: &dyn PressureEquation, input: &PressureInput<'_>, a: &mut Csr, b: &mut Vec<f64>) {
+pub fn assemble_bordered(
+    eq: &dyn PressureEquation,
+    input: &PressureInput<'_>,
+    a: &mut Csr,
+    b: &mut Vec<f64>,
+) {
     let n = input.parts.len();
     let n_wall = input.parts.n_wall;
     let g1 = if n_wall > 0 { n_wall } else { n };

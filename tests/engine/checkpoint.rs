@@ -1,0 +1,52 @@
+//! A restored run continues exactly as the uninterrupted one.
+
+use meniscus::engine::checkpoint::{restore, save};
+use meniscus::Simulation;
+
+use super::support::preset;
+
+fn check(scene: meniscus::Scene, before: usize, after: usize) {
+    let mut a = Simulation::new(&scene).unwrap();
+    for _ in 0..before {
+        a.step().unwrap();
+    }
+    let bytes = save(&a);
+    let mut b = restore(&bytes).unwrap();
+    assert_eq!(a.parts, b.parts);
+    for _ in 0..after {
+        a.step().unwrap();
+        b.step().unwrap();
+    }
+    assert_eq!(a.time.to_bits(), b.time.to_bits());
+    assert_eq!(a.step, b.step);
+    assert_eq!(
+        a.parts, b.parts,
+        "restored run diverged from the uninterrupted one"
+    );
+    assert_eq!(a.totals, b.totals);
+}
+
+#[test]
+fn checkpoint_restore_is_exact_single_phase() {
+    check(preset("taylor-green", &[("resolution", "16")]), 7, 6);
+}
+
+#[test]
+fn checkpoint_restore_is_exact_two_phase_with_walls() {
+    check(
+        preset("stratified", &[("resolution", "10"), ("jitter", "0.1")]),
+        3,
+        4,
+    );
+}
+
+#[test]
+fn corrupt_checkpoints_are_refused() {
+    let sim = Simulation::new(&preset("hydrostatic", &[("resolution", "8")])).unwrap();
+    let bytes = save(&sim);
+    assert!(restore(&bytes[..bytes.len() / 2]).is_err());
+    assert!(restore(b"not a checkpoint").is_err());
+    let mut bad = bytes.clone();
+    bad[0] = b'X';
+    assert!(restore(&bad).is_err());
+}

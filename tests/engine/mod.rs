@@ -1,0 +1,10 @@
+//! Engine tests: operators, Poisson problems, single-phase flows against exact solutions,
+//! pipeline stages, outputs, checkpoints, scene validation, the command line.
+
+mod checkpoint;
+mod cli;
+mod flows;
+mod operators;
+mod poisson;
+mod scene;
+mod support;

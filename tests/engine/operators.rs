@@ -1,0 +1,120 @@
+//! Weighted least-squares operators on jittered clouds (METHOD.md 2).
+
+use meniscus::engine::least_squares::{FitQuality, Stencils};
+use meniscus::engine::neighbours::Neighbours;
+
+use super::support::{cloud, orders, unit_box};
+
+fn build(m: usize, jitter: f64) -> (Vec<[f64; 2]>, Neighbours, Stencils, f64) {
+    let (x, _, _) = cloud(m, jitter, 7);
+    let h = 3.0 / m as f64;
+    let mut nb = Neighbours::default();
+    nb.build(&unit_box(), &x, h);
+    let mut st = Stencils::default();
+    st.build(&nb, h);
+    (x, nb, st, h)
+}
+
+#[test]
+fn neighbour_lists_match_brute_force() {
+    let (x, nb, _, h) = build(20, 0.3);
+    for i in (0..x.len()).step_by(37) {
+        let mut brute: Vec<u32> = (0..x.len())
+            .filter(|&j| {
+                let d = [x[j][0] - x[i][0], x[j][1] - x[i][1]];
+                d[0] * d[0] + d[1] * d[1] <= h * h
+            })
+            .map(|j| j as u32)
+            .collect();
+        let mut got: Vec<u32> = nb.range(i).map(|e| nb.index[e]).collect();
+        assert_eq!(got[0] as usize, i, "the particle itself comes first");
+        brute.sort_unstable();
+        got.sort_unstable();
+        assert_eq!(brute, got, "neighbours of {i}");
+    }
+}
+
+#[test]
+fn operators_are_exact_for_quadratics_on_a_jittered_cloud() {
+    let (x, nb, st, _) = build(16, 0.3);
+    let f: Vec<f64> = x
+        .iter()
+        .map(|p| {
+            1.0 + 2.0 * p[0] - 3.0 * p[1] + 0.5 * p[0] * p[0] + 1.5 * p[0] * p[1]
+                - 2.0 * p[1] * p[1]
+        })
+        .collect();
+    let n = x.len();
+    let mut gx = vec![0.0; n];
+    let mut gy = vec![0.0; n];
+    let mut lap = vec![0.0; n];
+    st.apply(&nb, 1, &f, &mut gx);
+    st.apply(&nb, 2, &f, &mut gy);
+    st.laplacian(&nb, &f, &mut lap);
+    let mut worst: f64 = 0.0;
+    for i in 0..n {
+        assert_eq!(st.quality[i], FitQuality::Second);
+        let p = x[i];
+        worst = worst
+            .max((gx[i] - (2.0 + p[0] + 1.5 * p[1])).abs())
+            .max((gy[i] - (-3.0 + 1.5 * p[0] - 4.0 * p[1])).abs())
+            .max((lap[i] - (1.0 - 4.0)).abs());
+    }
+    // Round-off only, boundary points (one-sided clouds) included.
+    assert!(worst < 1e-9, "worst error {worst:e}");
+}
+
+/// Gradient O(h^2) and Laplacian at least O(h) for a smooth function on jittered clouds.
+#[test]
+fn gradient_and_laplacian_converge_with_the_expected_orders() {
+    let f = |p: [f64; 2]| (2.0 * p[0]).sin() * (3.0 * p[1]).cos();
+    let fx = |p: [f64; 2]| 2.0 * (2.0 * p[0]).cos() * (3.0 * p[1]).cos();
+    let lapf = |p: [f64; 2]| -13.0 * f(p);
+    let mut eg = Vec::new();
+    let mut el = Vec::new();
+    for m in [20, 40, 80] {
+        let (x, nb, st, _) = build(m, 0.25);
+        let vals: Vec<f64> = x.iter().map(|&p| f(p)).collect();
+        let n = x.len();
+        let mut g = vec![0.0; n];
+        let mut l = vec![0.0; n];
+        st.apply(&nb, 1, &vals, &mut g);
+        st.laplacian(&nb, &vals, &mut l);
+        // Interior points at least h from the boundary (full clouds).
+        let h = 3.0 / m as f64;
+        // RMS over interior points at least h from the boundary (full clouds).
+        let (mut a, mut b, mut k) = (0.0f64, 0.0f64, 0usize);
+        for i in 0..n {
+            let p = x[i];
+            if p[0] < h || p[0] > 1.0 - h || p[1] < h || p[1] > 1.0 - h {
+                continue;
+            }
+            a += (g[i] - fx(p)).powi(2);
+            b += (l[i] - lapf(p)).powi(2);
+            k += 1;
+        }
+        eg.push((a / k as f64).sqrt());
+        el.push((b / k as f64).sqrt());
+    }
+    let og = orders(&eg);
+    let ol = orders(&el);
+    eprintln!("gradient errors {eg:?} orders {og:?}; laplacian errors {el:?} orders {ol:?}");
+    assert!(og[0] > 1.6 && og[1] > 1.8, "gradient orders {og:?}");
+    assert!(ol.iter().all(|&o| o > 0.9), "laplacian orders {ol:?}");
+    assert!(eg[2] < 1e-3 && el[2] < 0.1, "finest errors {eg:?} {el:?}");
+}
+
+#[test]
+fn an_ill_conditioned_cloud_falls_back_and_says_so() {
+    // Points on one line: no second-order (nor y-gradient) fit exists.
+    let x: Vec<[f64; 2]> = (0..10).map(|i| [0.1 * i as f64, 0.5]).collect();
+    let mut nb = Neighbours::default();
+    nb.build(&unit_box(), &x, 0.35);
+    let mut st = Stencils::default();
+    st.build(&nb, 0.35);
+    assert!(st.quality.iter().all(|q| *q != FitQuality::Second));
+    assert!(st.fallbacks() == x.len());
+    for c in &st.coef {
+        assert!(c.iter().all(|v| v.is_finite()), "no garbage: {c:?}");
+    }
+}

@@ -1,0 +1,105 @@
+//! Scene parsing and validation: every error names the field and the reason.
+
+use meniscus::scene::{presets, validate_scene, Limits, Scene};
+
+fn base() -> serde_json::Value {
+    serde_json::json!({
+        "name": "t",
+        "domain": {"min": [0.0, 0.0], "max": [1.0, 1.0]},
+        "spacing": 0.05,
+        "phases": [{"name": "a", "density": 1.0, "viscosity": 0.1},
+                   {"name": "b", "density": 2.0, "viscosity": 0.1}],
+        "regions": [{"phase": "b", "shape": {"type": "circle", "center": [0.5, 0.5], "radius": 0.2}}],
+        "time": {"end": 0.1}
+    })
+}
+
+fn field_of(v: serde_json::Value) -> String {
+    match Scene::from_value(v).and_then(|s| validate_scene(&s, &Limits::default()).map(|_| s)) {
+        Ok(_) => panic!("accepted"),
+        Err(e) => {
+            assert!(!e.reason.is_empty());
+            e.field
+        }
+    }
+}
+
+#[test]
+fn a_valid_scene_passes() {
+    let s = Scene::from_value(base()).unwrap();
+    validate_scene(&s, &Limits::default()).unwrap();
+}
+
+#[test]
+fn errors_name_the_field() {
+    let mut v = base();
+    v["phases"][0]["density"] = serde_json::json!(-1.0);
+    assert_eq!(field_of(v), "phases[0].density");
+    let mut v = base();
+    v["spacing"] = serde_json::json!(2.0);
+    assert_eq!(field_of(v), "spacing");
+    let mut v = base();
+    v["regions"][0]["shape"]["center"] = serde_json::json!([5.0, 5.0]);
+    assert_eq!(field_of(v), "regions[0].shape");
+    let mut v = base();
+    v["regions"][0]["shape"]["type"] = serde_json::json!("hexagon");
+    assert!(field_of(v).starts_with("regions[0].shape"));
+    let mut v = base();
+    v["regions"][0]["shape"]["radius"] = serde_json::json!("big");
+    let e = Scene::from_value(v).unwrap_err();
+    // Inside a tagged shape serde reports the shape's path; the reason names the bad value.
+    assert_eq!(e.field, "regions[0].shape");
+    assert!(e.reason.contains("big"), "{}", e.reason);
+    let mut v = base();
+    v["regions"][0]["phase"] = serde_json::json!("nope");
+    assert_eq!(field_of(v), "regions[0].phase");
+    let mut v = base();
+    v["boundaries"] = serde_json::json!({"x_min": {"type": "wall", "contact_angle_deg": 180.0}});
+    assert_eq!(field_of(v), "boundaries.x_min.contact_angle_deg");
+    let mut v = base();
+    v["boundaries"] = serde_json::json!({"x_min": {"type": "periodic"}});
+    assert_eq!(field_of(v), "boundaries.x_max");
+    let mut v = base();
+    v["spacing"] = serde_json::json!(1e-5);
+    assert_eq!(field_of(v), "spacing", "particle count over the maximum");
+    let text = base().to_string().replace("\"end\":0.1", "\"end\":1e400");
+    assert_eq!(Scene::from_json(&text).unwrap_err().field, "time.end");
+    let mut v = base();
+    v["time"]["end"] = serde_json::json!(-1.0);
+    assert_eq!(field_of(v), "time.end");
+    let mut v = base();
+    v["typo"] = serde_json::json!(1);
+    assert_eq!(field_of(v), "typo", "an unknown field is named");
+    let mut v = base();
+    v["domain"]["max"] = serde_json::json!([1.0]);
+    assert_eq!(field_of(v), "domain.max");
+}
+
+#[test]
+fn malformed_and_deeply_nested_json_is_an_error_not_a_panic() {
+    assert!(Scene::from_json("{").is_err());
+    assert!(Scene::from_json("").is_err());
+    let deep = "[".repeat(100_000);
+    assert!(Scene::from_json(&deep).is_err());
+}
+
+#[test]
+fn every_preset_builds_a_valid_scene_and_refuses_bad_parameters() {
+    for p in presets::list() {
+        let s = presets::build(p.name, &Default::default()).unwrap();
+        validate_scene(&s, &Limits::default()).unwrap();
+        let mut bad = std::collections::BTreeMap::new();
+        bad.insert(
+            p.params[0].name.to_string(),
+            serde_json::json!(p.params[0].max * 10.0 + 1.0),
+        );
+        let e = presets::build(p.name, &bad).unwrap_err();
+        assert_eq!(e.field, format!("params.{}", p.params[0].name));
+    }
+    assert_eq!(
+        presets::build("nope", &Default::default())
+            .unwrap_err()
+            .field,
+        "preset"
+    );
+}
