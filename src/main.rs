@@ -7,7 +7,7 @@ use std::process::ExitCode;
 use anyhow::Context;
 use clap::{Parser, Subcommand};
 
-use meniscus::engine::run::{run, Status};
+use meniscus::engine::run::{not_started, run, Status};
 use meniscus::output::DirWriter;
 use meniscus::scene::{presets, validate_scene, Limits, Scene};
 use meniscus::Simulation;

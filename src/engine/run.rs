@@ -199,3 +199,32 @@ pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
         errors: has_case.then_some(cv.errors),
     }
 }
+
+/// The summary of a run that could not start (e.g. the initial pressure solve failed).
+pub fn not_started(scene: &crate::scene::Scene, err: &EngineError) -> Summary {
+    let status = match err {
+        EngineError::Diverged { .. } => Status::Diverged,
+        _ => Status::Failed,
+    };
+    Summary {
+        name: scene.name.clone(),
+        status,
+        reason: Some(err.to_string()),
+        steps: 0,
+        time: 0.0,
+        wall_seconds: 0.0,
+        cpu_seconds: None,
+        particles: 0,
+        wall_particles: 0,
+        stages: Vec::new(),
+        stage_seconds: serde_json::Map::new(),
+        pressure_scheme: match scene.scheme.pressure {
+            crate::scene::PressureScheme::Compatible => "compatible",
+            crate::scene::PressureScheme::Classic => "classic",
+        },
+        solver: serde_json::json!({}),
+        final_: Record::default(),
+        analytic: None,
+        errors: None,
+    }
+}
