@@ -73,10 +73,12 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     return Ok(ExitCode::from(2));
                 }
             };
-            let mut sim = Simulation::new(&sc)?;
             let mut w = DirWriter::new(&out, sc.output.frames, quiet)
                 .with_context(|| format!("creating {}", out.display()))?;
-            let summary = run(&mut sim, &mut w);
+            let summary = match Simulation::new(&sc) {
+                Ok(mut sim) => run(&mut sim, &mut w),
+                Err(e) => not_started(&sc, &e),
+            };
             w.finish(&summary).context("writing the summary")?;
             if !quiet {
                 eprintln!(
