@@ -122,7 +122,7 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
     w.bytes(&p.wall_bc.iter().map(|b| *b as u8).collect::<Vec<_>>());
     let l = &sim.last;
     w.f64(l.dt);
-    w.u64(l.limiter as u64);
+    w.u64(l.limiter.code() as u64);
     stats(&mut w, &l.pressure);
     stats(&mut w, &l.viscous[0]);
     stats(&mut w, &l.viscous[1]);
@@ -139,6 +139,8 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
         t.pressure_iterations_max,
         t.filled,
         t.merged,
+        t.reinitialisations,
+        t.reinitialised,
     ] {
         w.u64(v);
     }
@@ -229,6 +231,7 @@ pub fn restore(bytes: &[u8]) -> Result<Simulation, EngineError> {
         0 => DtLimit::Cfl,
         1 => DtLimit::Gravity,
         2 => DtLimit::DtMax,
+        4 => DtLimit::Capillary,
         _ => DtLimit::Output,
     };
     let pressure = read_stats(&mut r)?;
@@ -254,6 +257,8 @@ pub fn restore(bytes: &[u8]) -> Result<Simulation, EngineError> {
         pressure_iterations_max: r.u64()?,
         filled: r.u64()?,
         merged: r.u64()?,
+        reinitialisations: r.u64()?,
+        reinitialised: r.u64()?,
     };
     sim.history = pairs(r.f64s()?);
     let count = r.u64()? as usize;

@@ -15,6 +15,7 @@ pub mod pressure;
 pub mod run;
 pub mod simulation;
 pub mod sparse;
+pub mod surface_tension;
 pub mod timestep;
 pub mod viscous;
 

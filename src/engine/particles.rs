@@ -272,6 +272,18 @@ pub fn initial_particles(scene: &Scene) -> Particles {
 pub fn initial_velocity(scene: &Scene, dom: &Box2, x: Vec2) -> Vec2 {
     match &scene.initial_velocity {
         InitialVelocity::Uniform { value } => [value[0], value[1]],
+        InitialVelocity::Morris { center, v0, r0 } => {
+            let (xs, ys) = (x[0] - center[0], x[1] - center[1]);
+            let r = (xs * xs + ys * ys).sqrt();
+            if r == 0.0 {
+                return [0.0, 0.0];
+            }
+            let e = (-r / r0).exp();
+            [
+                v0 * (xs / r0) * (1.0 - ys * ys / (r0 * r)) * e,
+                -v0 * (ys / r0) * (1.0 - xs * xs / (r0 * r)) * e,
+            ]
+        }
         InitialVelocity::TaylorGreen { amplitude } => {
             let k = 2.0 * std::f64::consts::PI / dom.extent()[0];
             let (xs, ys) = (x[0] - dom.min[0], x[1] - dom.min[1]);

@@ -193,6 +193,7 @@ pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
             "viscous_iterations_total": sim.totals.viscous_iterations,
             "particles_filled": sim.totals.filled,
             "particles_merged": sim.totals.merged,
+            "phi_reinitialisations": sim.totals.reinitialisations,
         }),
         final_,
         analytic: has_case.then_some(cv.analytic),

@@ -20,6 +20,7 @@ use super::pressure::{
 };
 use super::sparse::Csr;
 use super::timestep::{choose_dt, DtLimit};
+use super::surface_tension::{Curvature, Interface};
 use super::viscous::{Viscous, ViscousInput};
 use super::EngineError;
 
@@ -39,6 +40,8 @@ pub mod stage {
     pub const GRAVITY: &str = "gravity";
     /// Wall particles and their rows.
     pub const WALLS: &str = "walls";
+    /// Surface tension (colour, curvature, CSF force).
+    pub const SURFACE_TENSION: &str = "surface_tension";
     /// Pressure equation.
     pub const PRESSURE: &str = "pressure";
     /// Velocity correction.
@@ -83,6 +86,10 @@ pub struct Totals {
     pub filled: u64,
     /// Pairs merged.
     pub merged: u64,
+    /// Level-set re-initialisations.
+    pub reinitialisations: u64,
+    /// Particle values re-initialised in all of them.
+    pub reinitialised: u64,
 }
 
 /// The whole simulation state.
@@ -111,6 +118,9 @@ pub struct Simulation {
     phase_rho: Vec<f64>,
     phase_mu: Vec<f64>,
     gravity: Option<Vec2>,
+    sigma: Option<f64>,
+    /// Interface fields of the last step (multiphase scenes with surface tension).
+    pub interface: Interface,
     multiphase: bool,
     viscous_on: bool,
     management_on: bool,
@@ -148,7 +158,7 @@ impl Simulation {
         crate::scene::validate_scene(scene, &crate::scene::Limits::default())?;
         let parts = initial_particles(scene);
         let mut sim = Self::with_particles(scene, parts);
-        if sim.gravity.is_some() {
+        if sim.gravity.is_some() || sim.sigma.is_some() {
             sim.ensure_lists();
             sim.material();
             sim.initial_pressure()?;
@@ -166,6 +176,7 @@ impl Simulation {
         let phase_mu: Vec<f64> = scene.phases.iter().map(|p| p.viscosity).collect();
         let gravity = scene.gravity_vector();
         let multiphase = scene.is_multiphase();
+        let sigma = scene.sigma().filter(|_| multiphase);
         let viscous_on = phase_mu.iter().any(|&m| m > 0.0);
         let management_on = scene.scheme.particle_management;
         let walls = parts.n_wall > 0;
@@ -181,6 +192,9 @@ impl Simulation {
         }
         if gravity.is_some() {
             stages.push(stage::GRAVITY);
+        }
+        if sigma.is_some() {
+            stages.push(stage::SURFACE_TENSION);
         }
         if walls {
             stages.push(stage::WALLS);
@@ -207,6 +221,8 @@ impl Simulation {
             phase_rho,
             phase_mu,
             gravity,
+            sigma,
+            interface: Interface::default(),
             multiphase,
             viscous_on,
             management_on,
@@ -391,29 +407,30 @@ impl Simulation {
             .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
             .fold(0.0, f64::max);
         let t_out = self.output_time(self.next_output);
-        let (dt, limiter) = choose_dt(&self.scene, self.h, vmax, self.gravity, self.time, t_out);
+        let (dt, limiter) = choose_dt(&self.scene, self.h, self.dx, vmax, self.gravity, self.time, t_out);
         info.dt = dt;
         info.limiter = limiter;
         // Velocity projectors.
         self.projector.resize(n, [1.0, 0.0, 0.0, 1.0]);
         self.fill_projectors();
-        // Incremental pressure correction: the predictor carries the old pressure gradient, so a
-        // discrete equilibrium (G p = rho g) stays one and no-slip walls do not leave a splitting
-        // error in the boundary layer; the projection then solves for the new pressure.
+        // Forces (gravity, surface tension) enter the projection, not the viscous predictor
+        // (METHOD.md 5c): the discrete viscous operator does not map a gradient to a gradient, and
+        // with Dirichlet walls it would leave a splitting error in the boundary layer. Then a
+        // force that is a discrete gradient (hydrostatics, a constant-curvature drop) is balanced
+        // exactly by the projection. (An incremental form carrying G p^n through the predictor was
+        // tried and measured unstable on jittered clouds with walls: near-null pressure modes
+        // grew from step to step.)
         self.body_force();
         self.vrhs.resize(n, [0.0; 2]);
         self.source.resize(n, [0.0; 2]);
         self.grad_p.resize(n, [0.0; 2]);
-        self.st.gradient(&self.nb, &self.parts.p, &mut self.grad_p);
         {
-            let (parts, rho, gp, force) = (&self.parts, &self.rho, &self.grad_p, &self.force);
+            let (parts, rho) = (&self.parts, &self.rho);
             let lag = self.multiphase && self.viscous_on;
             let (nb, st, gmu) = (&self.nb, &self.st, &self.grad_mu);
             self.vrhs.par_iter_mut().enumerate().for_each(|(i, r)| {
                 let v = parts.v[i];
-                let f = dt / rho[i];
-                let fb = force[i];
-                *r = [v[0] + f * (fb[0] - gp[i][0]), v[1] + f * (fb[1] - gp[i][1])];
+                *r = v;
                 if lag && !parts.is_wall(i) {
                     // (dt/rho) grad mu . d_c v^n, from the LS gradient of v^n.
                     let (mut gu, mut gv) = ([0.0; 2], [0.0; 2]);
@@ -462,11 +479,11 @@ impl Simulation {
                 self.vstar[i] = [s[0] * r[0] + s[1] * r[1], s[2] * r[0] + s[3] * r[1]];
             }
         }
-        // v** = v* + dt S G p^n / rho: the projection then yields p^{n+1} itself.
+        // v** = v* + dt S F / rho.
         for i in 0..n {
-            let (s, gp, f) = (self.projector[i], self.grad_p[i], dt / self.rho[i]);
-            self.vstar[i][0] += f * (s[0] * gp[0] + s[1] * gp[1]);
-            self.vstar[i][1] += f * (s[2] * gp[0] + s[3] * gp[1]);
+            let (s, fb, f) = (self.projector[i], self.force[i], dt / self.rho[i]);
+            self.vstar[i][0] += f * (s[0] * fb[0] + s[1] * fb[1]);
+            self.vstar[i][1] += f * (s[2] * fb[0] + s[3] * fb[1]);
         }
         // Pressure.
         let t0 = Instant::now();
@@ -607,6 +624,30 @@ impl Simulation {
     /// rest to round-off, where plain rho g leaves a current (the LS gradient of a pressure cannot
     /// equal a smeared rho g everywhere). Offsets only: periodic sides need no special case.
     fn body_force(&mut self) {
+        self.gravity_force();
+        if let Some(sigma) = self.sigma {
+            let t0 = Instant::now();
+            // Keep phi a signed distance where the curvature is taken (METHOD.md 5b: re-initialise
+            // when | |grad phi| - 1 | exceeds 0.15 in the band).
+            if self.interface.phi_gradient_deviation > self.scene.scheme.reinit_threshold {
+                let band = 3.5 * self.h;
+                let k = super::surface_tension::reinitialise(&mut self.parts, &self.nb, &self.st, band);
+                self.totals.reinitialised += k as u64;
+                self.totals.reinitialisations += 1;
+            }
+            let method = match self.scene.scheme.curvature {
+                crate::scene::CurvatureScheme::LevelSet => Curvature::LevelSet,
+                crate::scene::CurvatureScheme::Colour => Curvature::Colour,
+            };
+            self.interface
+                .compute(&self.parts, &self.nb, &self.st, self.h, self.dx, sigma, method, &mut self.force);
+            if let Some(k) = self.stages.iter().position(|s| *s == stage::SURFACE_TENSION) {
+                self.stage_seconds[k] += t0.elapsed().as_secs_f64();
+            }
+        }
+    }
+
+    fn gravity_force(&mut self) {
         let n = self.parts.len();
         self.force.resize(n, [0.0; 2]);
         let Some(g) = self.gravity else {

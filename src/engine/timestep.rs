@@ -1,6 +1,8 @@
 //! Adaptive time step (METHOD.md 7): the smallest of the active limits wins.
 //!     motion:   dt <= C_cfl h / max|v|
 //!     gravity:  dt <= 0.25 sqrt(h / |g|)
+//!     capillary: dt <= 0.5 sqrt(rho_mean dx^3 / (2 pi sigma)), rho_mean the mean of the extreme
+//!               phase densities (Brackbill; 0.5 as in the shared studies)
 //!     cap:      dt <= time.dt_max, and never past the next output time.
 //! The viscous limit does not apply: viscosity is implicit.
 
@@ -18,6 +20,8 @@ pub enum DtLimit {
     Gravity,
     /// The scene's dt_max.
     DtMax,
+    /// Capillary waves (Brackbill).
+    Capillary,
     /// Landing on an output time.
     Output,
 }
@@ -30,12 +34,20 @@ impl DtLimit {
             DtLimit::Gravity => "gravity",
             DtLimit::DtMax => "dt_max",
             DtLimit::Output => "output",
+            DtLimit::Capillary => "capillary",
         }
     }
 
-    /// A number for the numeric diagnostics table (0 cfl, 1 gravity, 2 dt_max, 3 output).
+    /// A number for the numeric diagnostics table (0 cfl, 1 gravity, 2 dt_max, 3 output,
+    /// 4 capillary).
     pub fn code(&self) -> f64 {
-        *self as u8 as f64
+        match self {
+            DtLimit::Cfl => 0.0,
+            DtLimit::Gravity => 1.0,
+            DtLimit::DtMax => 2.0,
+            DtLimit::Output => 3.0,
+            DtLimit::Capillary => 4.0,
+        }
     }
 }
 
@@ -43,6 +55,7 @@ impl DtLimit {
 pub fn choose_dt(
     scene: &Scene,
     h: f64,
+    dx: f64,
     vmax: f64,
     gravity: Option<Vec2>,
     t: f64,
@@ -50,7 +63,13 @@ pub fn choose_dt(
 ) -> (f64, DtLimit) {
     let mut dt = f64::INFINITY;
     let mut lim = DtLimit::Output;
-    if vmax > 0.0 {
+    if let (Some(sigma), true) = (scene.sigma(), scene.is_multiphase()) {
+        let rmax = scene.phases.iter().map(|p| p.density).fold(0.0, f64::max);
+        let rmin = scene.phases.iter().map(|p| p.density).fold(f64::INFINITY, f64::min);
+        dt = 0.5 * (0.5 * (rmax + rmin) * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt();
+        lim = DtLimit::Capillary;
+    }
+    if vmax > 0.0 && scene.time.cfl * h / vmax < dt {
         dt = scene.time.cfl * h / vmax;
         lim = DtLimit::Cfl;
     }

@@ -250,6 +250,16 @@ pub enum InitialVelocity {
         /// Amplitude U (m/s).
         amplitude: f64,
     },
+    /// The Morris (2000) start of an oscillating drop: with (x, y) relative to `center` and r the
+    /// distance, u = V0 (x/r0)(1 - y^2/(r0 r)) exp(-r/r0), v = -V0 (y/r0)(1 - x^2/(r0 r)) exp(-r/r0).
+    Morris {
+        /// Centre (m).
+        center: Vec<f64>,
+        /// V0 (m/s).
+        v0: f64,
+        /// r0 (m).
+        r0: f64,
+    },
 }
 
 impl Default for InitialVelocity {
@@ -310,18 +320,28 @@ pub struct Scheme {
     /// Pressure equation discretisation.
     #[serde(default)]
     pub pressure: PressureScheme,
+    /// Curvature estimator of the surface force.
+    #[serde(default)]
+    pub curvature: CurvatureScheme,
     /// Particle management (hole filling and merging) on or off.
     #[serde(default = "default_true")]
     pub particle_management: bool,
     /// Relative tolerance of the linear solves (default 1e-10).
     #[serde(default)]
     pub solver_tolerance: Option<f64>,
+    /// Re-initialise phi when max | |grad phi| - 1 | in the band exceeds this (METHOD.md 5b).
+    #[serde(default = "default_reinit")]
+    pub reinit_threshold: f64,
     /// Particle-shifting coefficient C (METHOD.md 5c found 0.5 for a high-density-ratio drop);
     /// 0, the default, leaves the particles Lagrangian. Shifting stabilises clumping clouds but
     /// its first-order field transfer adds dissipation (a Taylor-Green vortex decays 1-4 % too
     /// fast with it).
     #[serde(default = "default_shifting")]
     pub shifting: f64,
+}
+
+fn default_reinit() -> f64 {
+    0.15
 }
 
 fn default_shifting() -> f64 {
@@ -332,9 +352,11 @@ impl Default for Scheme {
     fn default() -> Self {
         Self {
             pressure: PressureScheme::default(),
+            curvature: CurvatureScheme::default(),
             particle_management: true,
             solver_tolerance: None,
             shifting: default_shifting(),
+            reinit_threshold: default_reinit(),
         }
     }
 }
@@ -350,6 +372,17 @@ pub enum PressureScheme {
     Classic,
 }
 
+/// Curvature estimator (METHOD.md 5, 5a, 5b).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum CurvatureScheme {
+    /// From the carried signed distance phi (converges on particle clouds).
+    #[default]
+    LevelSet,
+    /// -div n of the smoothed colour (textbook; does not converge on clouds).
+    Colour,
+}
+
 /// A validation case: the exact answer is computed from the scene's own parameters.
 #[derive(Debug, Clone, Serialize, Deserialize, PartialEq)]
 #[serde(tag = "type", rename_all = "snake_case", deny_unknown_fields)]
@@ -361,6 +394,14 @@ pub enum Case {
     Poiseuille,
     /// Taylor-Green vortex decaying as exp(-2 nu k^2 t).
     TaylorGreen,
+    /// A circular drop at rest (the first circle region): p_in - p_out = sigma / R, v = 0.
+    StaticDrop,
+    /// A square drop of side a (the first rectangle region) relaxing to a circle of radius
+    /// a / sqrt(pi) with p_in - p_out = sigma sqrt(pi) / a.
+    SquareDrop,
+    /// Mode-2 oscillation of a drop of radius R (the first circle or ellipse region, mean
+    /// radius): omega^2 = 6 sigma / (R^3 (rho_i + rho_o)).
+    OscillatingDrop,
 }
 
 impl Scene {

@@ -158,7 +158,7 @@ fn presets() -> Vec<Preset> {
                     "spacing": w / a["resolution"],
                     "phases": [{"name": "fluid", "density": a["density"], "viscosity": a["viscosity"]}],
                     "gravity": [a["force"], 0.0],
-                    "time": {"end": end, "cfl": 0.2, "dt_max": 2e-3 * tv},
+                    "time": {"end": end, "cfl": 0.2, "dt_max": 5e-4 * tv},
                     "output": {"interval": end / 10.0},
                     "case": {"type": "poiseuille"}
                 })
@@ -200,6 +200,121 @@ fn presets() -> Vec<Preset> {
                     "time": {"end": end, "cfl": 0.2, "dt_max": td / 100.0},
                     "output": {"interval": end / 10.0},
                     "case": {"type": "taylor_green"}
+                })
+            },
+        },
+        Preset {
+            info: || PresetInfo {
+                name: "static-drop",
+                description: "A circular drop at rest in a closed box, no gravity: p_in - p_out = sigma / R",
+                params: vec![
+                    p("resolution", 10.0, 4.0, 80.0, "R / dx"),
+                    p("radius", 0.25, 1e-6, 1e3, "drop radius R (m); the box is 4 R wide"),
+                    p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
+                    p("density_in", 1.0, 1e-3, 1e5, "drop density (kg/m^3)"),
+                    p("density_out", 1.0, 1e-3, 1e5, "outer density (kg/m^3)"),
+                    p("viscosity_in", 6.454972e-3, 1e-8, 1e3, "drop viscosity (Pa s); default La = 12000"),
+                    p("viscosity_out", 6.454972e-3, 1e-8, 1e3, "outer viscosity (Pa s)"),
+                    p("viscous_times", 10.0, 0.01, 1e4, "end time in units of mu_max R / sigma"),
+                    p("jitter", 0.2, 0.0, 0.4, "initial jitter (fraction of dx)"),
+                ],
+            },
+            build: |a| {
+                let r = a["radius"];
+                let l = 4.0 * r;
+                let mu = a["viscosity_in"].max(a["viscosity_out"]);
+                let end = a["viscous_times"] * mu * r / a["sigma"];
+                json!({
+                    "name": "static-drop",
+                    "domain": {"min": [0.0, 0.0], "max": [l, l]},
+                    "spacing": r / a["resolution"],
+                    "phases": [{"name": "outer", "density": a["density_out"], "viscosity": a["viscosity_out"]},
+                               {"name": "drop", "density": a["density_in"], "viscosity": a["viscosity_in"]}],
+                    "regions": [{"phase": "drop", "shape": {"type": "circle", "center": [0.5 * l, 0.5 * l], "radius": r}}],
+                    "surface_tension": a["sigma"],
+                    "time": {"end": end, "cfl": 0.2},
+                    "output": {"interval": end / 20.0},
+                    "jitter": a["jitter"],
+                    "case": {"type": "static_drop"}
+                })
+            },
+        },
+        Preset {
+            info: || PresetInfo {
+                name: "square-drop",
+                description: "A square drop relaxing to a circle of the same area, no gravity",
+                params: vec![
+                    p("resolution", 10.0, 4.0, 80.0, "a / (2 dx), a the side"),
+                    p("side", 0.4, 1e-6, 1e3, "side a (m); the box is 2.5 a wide"),
+                    p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
+                    p("density_in", 1.0, 1e-3, 1e5, "drop density (kg/m^3)"),
+                    p("density_out", 1.0, 1e-3, 1e5, "outer density (kg/m^3)"),
+                    p("viscosity", 0.05, 1e-8, 1e3, "viscosity of both phases (Pa s)"),
+                    p("end", 1.0, 1e-6, 1e4, "end time (s)"),
+                ],
+            },
+            build: |a| {
+                let side = a["side"];
+                let l = 2.5 * side;
+                let c = 0.5 * l;
+                json!({
+                    "name": "square-drop",
+                    "domain": {"min": [0.0, 0.0], "max": [l, l]},
+                    "spacing": 0.5 * side / a["resolution"],
+                    "phases": [{"name": "outer", "density": a["density_out"], "viscosity": a["viscosity"]},
+                               {"name": "drop", "density": a["density_in"], "viscosity": a["viscosity"]}],
+                    "regions": [{"phase": "drop", "shape": {"type": "rectangle", "min": [c - 0.5 * side, c - 0.5 * side], "max": [c + 0.5 * side, c + 0.5 * side]}}],
+                    "surface_tension": a["sigma"],
+                    "time": {"end": a["end"], "cfl": 0.2},
+                    "output": {"interval": a["end"] / 20.0},
+                    "jitter": 0.1,
+                    "case": {"type": "square_drop"}
+                })
+            },
+        },
+        Preset {
+            info: || PresetInfo {
+                name: "oscillating-drop",
+                description: "Mode-2 oscillation of a drop (Morris start, or an ellipse with amplitude > 0)",
+                params: vec![
+                    p("resolution", 10.0, 4.0, 80.0, "R / dx"),
+                    p("radius", 0.2, 1e-6, 1e3, "radius R (m); the box is 5 R wide"),
+                    p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
+                    p("density_in", 1.0, 1e-3, 1e5, "drop density (kg/m^3)"),
+                    p("density_out", 1.0, 1e-3, 1e5, "outer density (kg/m^3)"),
+                    p("kinematic_viscosity", 0.05, 1e-8, 1e3, "nu of both phases (m^2/s)"),
+                    p("v0", 10.0, 0.0, 1e3, "Morris velocity amplitude V0 (m/s); 0 for a shape start"),
+                    p("amplitude", 0.0, 0.0, 0.3, "mode-2 radius perturbation (fraction of R)"),
+                    p("periods", 3.0, 0.5, 50.0, "end time in exact periods"),
+                ],
+            },
+            build: |a| {
+                let r = a["radius"];
+                let l = 5.0 * r;
+                let c = 0.5 * l;
+                let omega = (6.0 * a["sigma"] / (r.powi(3) * (a["density_in"] + a["density_out"]))).sqrt();
+                let period = 2.0 * std::f64::consts::PI / omega;
+                let end = a["periods"] * period;
+                let eps = a["amplitude"];
+                let shape = if eps > 0.0 {
+                    json!({"type": "ellipse", "center": [c, c], "radii": [r * (1.0 + eps), r / (1.0 + eps)]})
+                } else {
+                    json!({"type": "circle", "center": [c, c], "radius": r})
+                };
+                let nu = a["kinematic_viscosity"];
+                json!({
+                    "name": "oscillating-drop",
+                    "domain": {"min": [0.0, 0.0], "max": [l, l]},
+                    "spacing": r / a["resolution"],
+                    "phases": [{"name": "outer", "density": a["density_out"], "viscosity": nu * a["density_out"]},
+                               {"name": "drop", "density": a["density_in"], "viscosity": nu * a["density_in"]}],
+                    "regions": [{"phase": "drop", "shape": shape}],
+                    "initial_velocity": {"type": "morris", "center": [c, c], "v0": a["v0"], "r0": 0.25 * r},
+                    "surface_tension": a["sigma"],
+                    "time": {"end": end, "cfl": 0.2},
+                    "output": {"interval": period / 40.0},
+                    "jitter": 0.1,
+                    "case": {"type": "oscillating_drop"}
                 })
             },
         },

@@ -263,6 +263,7 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
     }
     match &s.initial_velocity {
         InitialVelocity::Uniform { value } => vector("initial_velocity.value", value, dim)?,
+        InitialVelocity::Morris { .. } => {}
         InitialVelocity::TaylorGreen { amplitude } => {
             finite("initial_velocity.amplitude", *amplitude)?;
             if !(periodic[0] && periodic[1]) {
@@ -275,6 +276,11 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 return err("initial_velocity", "taylor_green needs a square domain");
             }
         }
+    }
+    if let InitialVelocity::Morris { center, v0, r0 } = &s.initial_velocity {
+        vector("initial_velocity.center", center, dim)?;
+        finite("initial_velocity.v0", *v0)?;
+        positive("initial_velocity.r0", *r0)?;
     }
     if let Some(g) = &s.gravity {
         vector("gravity", g, dim)?;
@@ -369,6 +375,20 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 }
                 if s.phases.len() != 1 || s.phases[0].viscosity <= 0.0 {
                     return err("case", "poiseuille needs one viscous phase");
+                }
+            }
+            Case::StaticDrop | Case::SquareDrop | Case::OscillatingDrop => {
+                if !s.is_multiphase() {
+                    return err("case", "a drop case needs a second phase in a region");
+                }
+                let ok = s.regions.iter().any(|r| match (&r.shape, case) {
+                    (Shape::Circle { .. }, Case::StaticDrop) => true,
+                    (Shape::Rectangle { .. }, Case::SquareDrop) => true,
+                    (Shape::Circle { .. } | Shape::Ellipse { .. }, Case::OscillatingDrop) => true,
+                    _ => false,
+                });
+                if !ok {
+                    return err("case", "the case's drop shape (circle, rectangle or ellipse) is not among the regions");
                 }
             }
             Case::TaylorGreen => {

@@ -1,0 +1,272 @@
+//! Continuum surface force (METHOD.md 5, 5a, 5b): F_s = sigma kappa G c~, with the curvature from
+//! the carried signed distance phi (the default) or the textbook -div n of the smoothed colour
+//! (`"scheme": {"curvature": "colour"}`, kept so the report can show why it is not the default).
+//!
+//! Level-set curvature, from the LS gradient and Hessian of phi, in the band |phi| < 2h + dx:
+//!     kappa = -(phi_xx phi_y^2 - 2 phi_x phi_y phi_xy + phi_yy phi_x^2) / |grad phi|^3,
+//! moved to the interface as kappa / (1 + kappa d), d = phi / |grad phi|, and capped at 1/h.
+//! With c = 1 in the liquid, kappa = +1/R for a drop of radius R and p_in - p_out = sigma kappa.
+//! For a constant kappa, sigma kappa G c~ = G(sigma kappa c~) is an exact discrete gradient, which
+//! the compatible projection balances to round-off.
+
+use rayon::prelude::*;
+
+use super::domain::Vec2;
+use super::least_squares::Stencils;
+use super::neighbours::Neighbours;
+use super::particles::Particles;
+
+/// Curvature estimator.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Curvature {
+    /// From the carried level set (METHOD.md 5b).
+    LevelSet,
+    /// -div n of the Shepard colour (METHOD.md 5, textbook; does not converge on clouds, 5a).
+    Colour,
+}
+
+/// Per-step interface fields.
+#[derive(Debug, Default, Clone)]
+pub struct Interface {
+    /// Shepard colour c~ (1 in the non-background phases).
+    pub colour: Vec<f64>,
+    /// Curvature at the interface (1/m); zero outside the band.
+    pub kappa: Vec<f64>,
+    /// LS gradient of the colour.
+    pub grad_colour: Vec<Vec2>,
+    /// LS gradient of phi.
+    pub grad_phi: Vec<Vec2>,
+    /// max | |grad phi| - 1 | over the band.
+    pub phi_gradient_deviation: f64,
+}
+
+impl Interface {
+    /// Compute colour, curvature and add the surface force density sigma kappa G c~ to `force`.
+    #[allow(clippy::too_many_arguments)]
+    pub fn compute(
+        &mut self,
+        parts: &Particles,
+        nb: &Neighbours,
+        st: &Stencils,
+        h: f64,
+        dx: f64,
+        sigma: f64,
+        method: Curvature,
+        force: &mut [Vec2],
+    ) {
+        let n = parts.len();
+        let nw = parts.n_wall;
+        self.colour.resize(n, 0.0);
+        self.kappa.resize(n, 0.0);
+        self.grad_colour.resize(n, [0.0; 2]);
+        self.grad_phi.resize(n, [0.0; 2]);
+        // Shepard colour over fluid neighbours (walls carry none).
+        self.colour.par_iter_mut().enumerate().for_each(|(i, c)| {
+            let (mut s, mut w) = (0.0, 0.0);
+            for e in nb.range(i) {
+                let j = nb.index[e] as usize;
+                if j < nw {
+                    continue;
+                }
+                w += st.weight[e];
+                if parts.phase[j] != 0 {
+                    s += st.weight[e];
+                }
+            }
+            *c = if w > 0.0 { s / w } else { 0.0 };
+        });
+        st.gradient(nb, &self.colour, &mut self.grad_colour);
+        st.gradient(nb, &parts.phi, &mut self.grad_phi);
+        let band = 2.0 * h + dx;
+        let kmax = 1.0 / h;
+        match method {
+            Curvature::LevelSet => {
+                let phi = &parts.phi;
+                self.kappa.par_iter_mut().enumerate().for_each(|(i, k)| {
+                    *k = 0.0;
+                    if i < nw || phi[i].abs() >= band {
+                        return;
+                    }
+                    let mut a = [0.0; 5];
+                    for e in nb.range(i) {
+                        let f = phi[nb.index[e] as usize];
+                        let c = &st.coef[e];
+                        a[0] += c[1] * f;
+                        a[1] += c[2] * f;
+                        a[2] += c[3] * f;
+                        a[3] += c[4] * f;
+                        a[4] += c[5] * f;
+                    }
+                    let (px, py, pxx, pxy, pyy) = (a[0], a[1], a[2], a[3], a[4]);
+                    let g = (px * px + py * py).sqrt();
+                    if g < 1e-12 {
+                        return;
+                    }
+                    let kap = -(pxx * py * py - 2.0 * px * py * pxy + pyy * px * px) / (g * g * g);
+                    let den = 1.0 + kap * phi[i] / g;
+                    let kf = if den > 0.1 { kap / den } else { kap };
+                    *k = kf.clamp(-kmax, kmax);
+                });
+            }
+            Curvature::Colour => {
+                // n = G c~ / |G c~| where |G c~| > 0.01 / h; kappa = -div n over neighbours with a
+                // valid normal (the LS divergence restricted by setting n = 0 elsewhere).
+                let gc = &self.grad_colour;
+                let valid: Vec<bool> = gc
+                    .iter()
+                    .map(|g| (g[0] * g[0] + g[1] * g[1]).sqrt() > 0.01 / h)
+                    .collect();
+                let normal: Vec<Vec2> = gc
+                    .iter()
+                    .zip(&valid)
+                    .map(|(g, &ok)| {
+                        if ok {
+                            let m = (g[0] * g[0] + g[1] * g[1]).sqrt();
+                            [g[0] / m, g[1] / m]
+                        } else {
+                            [0.0, 0.0]
+                        }
+                    })
+                    .collect();
+                self.kappa.par_iter_mut().enumerate().for_each(|(i, k)| {
+                    *k = 0.0;
+                    if i < nw || !valid[i] {
+                        return;
+                    }
+                    let mut d = 0.0;
+                    for e in nb.range(i) {
+                        let nj = normal[nb.index[e] as usize];
+                        d += st.coef[e][1] * nj[0] + st.coef[e][2] * nj[1];
+                    }
+                    *k = (-d).clamp(-kmax, kmax);
+                });
+            }
+        }
+        // The deviation of |grad phi| from 1 in the band (re-initialisation trigger).
+        let phi = &parts.phi;
+        self.phi_gradient_deviation = (nw..n)
+            .filter(|&i| phi[i].abs() < 2.0 * h)
+            .map(|i| {
+                let g = self.grad_phi[i];
+                ((g[0] * g[0] + g[1] * g[1]).sqrt() - 1.0).abs()
+            })
+            .fold(0.0, f64::max);
+        let (kap, gcol) = (&self.kappa, &self.grad_colour);
+        force.par_iter_mut().enumerate().for_each(|(i, f)| {
+            let s = sigma * kap[i];
+            f[0] += s * gcol[i][0];
+            f[1] += s * gcol[i][1];
+        });
+    }
+}
+
+/// Re-initialise phi as a signed distance by closest-point projection (METHOD.md 5b), on the
+/// particles with |phi| / |grad phi| < `band`: starting from q = x - phi grad phi / |grad phi|^2,
+/// Newton steps on the quadratic Taylor model of phi at the particle nearest to q (found by a walk
+/// along the neighbour lists) move q onto the zero level, alternating with moves of q along the
+/// level towards the foot of x. Then phi_i = sign(phi_i) |x_i - q|: a sign never changes.
+/// Returns the number of particles re-initialised.
+pub fn reinitialise(parts: &mut Particles, nb: &Neighbours, st: &Stencils, band: f64) -> usize {
+    let n = parts.len();
+    let nw = parts.n_wall;
+    let phi = parts.phi.clone();
+    let x = &parts.x;
+    // Taylor model of every particle: value, gradient, Hessian.
+    let model: Vec<[f64; 6]> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            let mut a = [0.0; 6];
+            for e in nb.range(i) {
+                let f = phi[nb.index[e] as usize];
+                for (k, ak) in a.iter_mut().enumerate() {
+                    *ak += st.coef[e][k] * f;
+                }
+            }
+            a[0] = phi[i];
+            a
+        })
+        .collect();
+    let eval = |j: usize, d: Vec2| -> (f64, Vec2) {
+        let a = &model[j];
+        let v = a[0] + a[1] * d[0] + a[2] * d[1] + 0.5 * a[3] * d[0] * d[0] + a[4] * d[0] * d[1] + 0.5 * a[5] * d[1] * d[1];
+        let g = [a[1] + a[3] * d[0] + a[4] * d[1], a[2] + a[4] * d[0] + a[5] * d[1]];
+        (v, g)
+    };
+    // Offset from particle j to point q, as seen from particle i (whose offsets are minimum-image).
+    let nearest = |start: usize, q: Vec2, xs: Vec2| -> (usize, Vec2) {
+        // q is given relative to x_start as `rel`; walk to the neighbour closest to q.
+        let mut cur = start;
+        let mut rel = [q[0] - xs[0], q[1] - xs[1]];
+        for _ in 0..64 {
+            let mut best = (rel[0] * rel[0] + rel[1] * rel[1], cur, rel);
+            for e in nb.range(cur) {
+                let j = nb.index[e] as usize;
+                if j < nw {
+                    continue;
+                }
+                let d = [rel[0] - nb.offset[e][0], rel[1] - nb.offset[e][1]];
+                let d2 = d[0] * d[0] + d[1] * d[1];
+                if d2 < best.0 {
+                    best = (d2, j, d);
+                }
+            }
+            if best.1 == cur {
+                break;
+            }
+            cur = best.1;
+            rel = best.2;
+        }
+        (cur, rel)
+    };
+    let updated: Vec<Option<f64>> = (0..n)
+        .into_par_iter()
+        .map(|i| {
+            if i < nw {
+                return None;
+            }
+            let a = &model[i];
+            let g2 = a[1] * a[1] + a[2] * a[2];
+            if g2 <= 0.0 || phi[i].abs() / g2.sqrt() >= band {
+                return None;
+            }
+            // q in coordinates relative to x_i.
+            let mut q = [-phi[i] * a[1] / g2, -phi[i] * a[2] / g2];
+            let mut ok = false;
+            for it in 0..4 {
+                for _ in 0..2 {
+                    let (j, d) = nearest(i, [x[i][0] + q[0], x[i][1] + q[1]], x[i]);
+                    let (v, g) = eval(j, d);
+                    let gg = g[0] * g[0] + g[1] * g[1];
+                    if gg <= 0.0 {
+                        return None;
+                    }
+                    q = [q[0] - v * g[0] / gg, q[1] - v * g[1] / gg];
+                    ok = v.abs() < 1e-3 * band || ok;
+                }
+                if it < 3 {
+                    let (j, d) = nearest(i, [x[i][0] + q[0], x[i][1] + q[1]], x[i]);
+                    let (_, g) = eval(j, d);
+                    let m = (g[0] * g[0] + g[1] * g[1]).sqrt();
+                    if m > 0.0 {
+                        let t = [-g[1] / m, g[0] / m];
+                        let s = -(q[0] * t[0] + q[1] * t[1]);
+                        q = [q[0] + s * t[0], q[1] + s * t[1]];
+                    }
+                }
+            }
+            let dist = (q[0] * q[0] + q[1] * q[1]).sqrt();
+            if !dist.is_finite() || dist > 2.0 * band || !ok {
+                return None;
+            }
+            Some(if phi[i] >= 0.0 { dist.max(1e-12 * band) } else { -dist.max(1e-12 * band) })
+        })
+        .collect();
+    let mut count = 0;
+    for (i, u) in updated.into_iter().enumerate() {
+        if let Some(v) = u {
+            parts.phi[i] = v;
+            count += 1;
+        }
+    }
+    count
+}
