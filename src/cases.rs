@@ -174,7 +174,10 @@ pub fn taylor_green(sim: &mut Simulation) -> CaseValues {
 }
 
 /// The first region of a given kind and its phase's density.
-fn first_region<'a>(sim: &'a Simulation, pick: impl Fn(&crate::scene::Shape) -> bool) -> Option<&'a crate::scene::Region> {
+fn first_region<'a>(
+    sim: &'a Simulation,
+    pick: impl Fn(&crate::scene::Shape) -> bool,
+) -> Option<&'a crate::scene::Region> {
     sim.scene().regions.iter().find(|r| pick(&r.shape))
 }
 
@@ -184,21 +187,28 @@ fn drop_values(sim: &Simulation, r: &Record, radius: f64) -> CaseValues {
     let jump = r.get("pressure_jump").unwrap_or(f64::NAN);
     let area = r.get("liquid_area_contour").unwrap_or(f64::NAN);
     let exact_area = std::f64::consts::PI * radius * radius;
-    let measured_radius = 0.25 * (r.get("x_extent").unwrap_or(f64::NAN) + r.get("y_extent").unwrap_or(f64::NAN));
+    let measured_radius =
+        0.25 * (r.get("x_extent").unwrap_or(f64::NAN) + r.get("y_extent").unwrap_or(f64::NAN));
     cv.measured.push("radius", measured_radius);
     cv.analytic.push("pressure_jump", sigma / radius);
     cv.analytic.push("radius", radius);
     cv.analytic.push("liquid_area", exact_area);
-    cv.errors.push("pressure_jump", jump / (sigma / radius) - 1.0);
+    cv.errors
+        .push("pressure_jump", jump / (sigma / radius) - 1.0);
     cv.errors.push("radius", measured_radius / radius - 1.0);
     cv.errors.push("liquid_area", area / exact_area - 1.0);
-    cv.errors.push("capillary_number", r.get("capillary_number").unwrap_or(f64::NAN));
+    cv.errors.push(
+        "capillary_number",
+        r.get("capillary_number").unwrap_or(f64::NAN),
+    );
     cv
 }
 
 /// Static drop (Laplace law): p_in - p_out = sigma / R, v = 0 (CASES.md).
 pub fn static_drop(sim: &Simulation, r: &Record) -> CaseValues {
-    let radius = match first_region(sim, |s| matches!(s, crate::scene::Shape::Circle { .. })).map(|r| &r.shape) {
+    let radius = match first_region(sim, |s| matches!(s, crate::scene::Shape::Circle { .. }))
+        .map(|r| &r.shape)
+    {
         Some(crate::scene::Shape::Circle { radius, .. }) => *radius,
         _ => f64::NAN,
     };
@@ -207,8 +217,12 @@ pub fn static_drop(sim: &Simulation, r: &Record) -> CaseValues {
 
 /// Square to circle: R = a / sqrt(pi), p jump sigma / R (CASES.md).
 pub fn square_drop(sim: &Simulation, r: &Record) -> CaseValues {
-    let side = match first_region(sim, |s| matches!(s, crate::scene::Shape::Rectangle { .. })).map(|r| &r.shape) {
-        Some(crate::scene::Shape::Rectangle { min, max }) => ((max[0] - min[0]) * (max[1] - min[1])).sqrt(),
+    let side = match first_region(sim, |s| matches!(s, crate::scene::Shape::Rectangle { .. }))
+        .map(|r| &r.shape)
+    {
+        Some(crate::scene::Shape::Rectangle { min, max }) => {
+            ((max[0] - min[0]) * (max[1] - min[1])).sqrt()
+        }
         _ => f64::NAN,
     };
     drop_values(sim, r, side / PI.sqrt())
@@ -219,10 +233,12 @@ pub fn square_drop(sim: &Simulation, r: &Record) -> CaseValues {
 /// liquid particles (parabolic refinement of each extremum), twice the mean spacing.
 pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     let scene = sim.scene().clone();
-    let reg = scene
-        .regions
-        .iter()
-        .find(|r| matches!(r.shape, crate::scene::Shape::Circle { .. } | crate::scene::Shape::Ellipse { .. }));
+    let reg = scene.regions.iter().find(|r| {
+        matches!(
+            r.shape,
+            crate::scene::Shape::Circle { .. } | crate::scene::Shape::Ellipse { .. }
+        )
+    });
     let (radius, rho_i) = match reg {
         Some(reg) => {
             let rad = match &reg.shape {
@@ -230,7 +246,10 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
                 crate::scene::Shape::Ellipse { radii, .. } => (radii[0] * radii[1]).sqrt(),
                 _ => f64::NAN,
             };
-            (rad, scene.phases[scene.phase_index(&reg.phase).unwrap_or(0)].density)
+            (
+                rad,
+                scene.phases[scene.phase_index(&reg.phase).unwrap_or(0)].density,
+            )
         }
         None => (f64::NAN, f64::NAN),
     };
@@ -264,7 +283,8 @@ pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
         let (t0, t1, t2) = (a[0], b[0], c[0]);
         let den = (t0 - t1) * (t0 - t2) * (t1 - t2);
         let aa = (t2 * (b[1] - a[1]) + t1 * (a[1] - c[1]) + t0 * (c[1] - b[1])) / den;
-        let bb = (t2 * t2 * (a[1] - b[1]) + t1 * t1 * (c[1] - a[1]) + t0 * t0 * (b[1] - c[1])) / den;
+        let bb =
+            (t2 * t2 * (a[1] - b[1]) + t1 * t1 * (c[1] - a[1]) + t0 * t0 * (b[1] - c[1])) / den;
         let tv = if aa != 0.0 { -bb / (2.0 * aa) } else { t1 };
         ext.push(tv.clamp(t0, t2));
     }

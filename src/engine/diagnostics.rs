@@ -155,8 +155,14 @@ pub fn contour_area(pts: &[[f64; 2]]) -> (f64, [f64; 2]) {
         return (0.0, [f64::NAN, f64::NAN]);
     }
     let m = pts.len() as f64;
-    let c = [pts.iter().map(|p| p[0]).sum::<f64>() / m, pts.iter().map(|p| p[1]).sum::<f64>() / m];
-    let mut sorted: Vec<(f64, [f64; 2])> = pts.iter().map(|p| ((p[1] - c[1]).atan2(p[0] - c[0]), *p)).collect();
+    let c = [
+        pts.iter().map(|p| p[0]).sum::<f64>() / m,
+        pts.iter().map(|p| p[1]).sum::<f64>() / m,
+    ];
+    let mut sorted: Vec<(f64, [f64; 2])> = pts
+        .iter()
+        .map(|p| ((p[1] - c[1]).atan2(p[0] - c[0]), *p))
+        .collect();
     sorted.sort_by(|a, b| a.0.total_cmp(&b.0));
     let mut a = 0.0;
     for k in 0..sorted.len() {
@@ -183,7 +189,11 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
             cy += sim.parts.x[i][1];
         }
     }
-    let (cx, cy) = if nl > 0 { (cx / nl as f64, cy / nl as f64) } else { (f64::NAN, f64::NAN) };
+    let (cx, cy) = if nl > 0 {
+        (cx / nl as f64, cy / nl as f64)
+    } else {
+        (f64::NAN, f64::NAN)
+    };
     let mut moment = 0.0;
     let (mut pin, mut nin, mut pout, mut nout) = (0.0, 0usize, 0.0, 0usize);
     for i in nw..n {
@@ -200,10 +210,19 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
             nout += 1;
         }
     }
-    let jump = if nin > 0 && nout > 0 { pin / nin as f64 - pout / nout as f64 } else { f64::NAN };
+    let jump = if nin > 0 && nout > 0 {
+        pin / nin as f64 - pout / nout as f64
+    } else {
+        f64::NAN
+    };
     let pts = zero_crossings(sim);
     let (area_c, _) = contour_area(&pts);
-    let (mut xmin, mut xmax, mut ymin, mut ymax) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+    let (mut xmin, mut xmax, mut ymin, mut ymax) = (
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+        f64::INFINITY,
+        f64::NEG_INFINITY,
+    );
     for p in &pts {
         xmin = xmin.min(p[0]);
         xmax = xmax.max(p[0]);
@@ -218,10 +237,16 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
     r.push("centroid_y", cy);
     r.push("x_extent", xmax - xmin);
     r.push("y_extent", ymax - ymin);
-    r.push("shape_moment", if nl > 0 { moment / nl as f64 } else { f64::NAN });
+    r.push(
+        "shape_moment",
+        if nl > 0 { moment / nl as f64 } else { f64::NAN },
+    );
     r.push("pressure_jump", jump);
     if let Some(sigma) = scene.sigma() {
         r.push("capillary_number", mu_max * vmax / sigma);
-        r.push("phi_gradient_deviation", sim.interface.phi_gradient_deviation);
+        r.push(
+            "phi_gradient_deviation",
+            sim.interface.phi_gradient_deviation,
+        );
     }
 }

@@ -424,7 +424,10 @@ impl SystemSolver {
             pc: None,
             factored: None,
             tol,
-            refactor_after: std::env::var("MENISCUS_REFACTOR").ok().and_then(|v| v.parse().ok()).unwrap_or(25),
+            refactor_after: std::env::var("MENISCUS_REFACTOR")
+                .ok()
+                .and_then(|v| v.parse().ok())
+                .unwrap_or(25),
             factorisations: 0,
         }
     }

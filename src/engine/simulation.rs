@@ -19,8 +19,8 @@ use super::pressure::{
     self, classic::Classic, compatible::Compatible, PressureEquation, PressureInput, Projector,
 };
 use super::sparse::Csr;
-use super::timestep::{choose_dt, DtLimit};
 use super::surface_tension::{Curvature, Interface};
+use super::timestep::{choose_dt, DtLimit};
 use super::viscous::{Viscous, ViscousInput};
 use super::EngineError;
 
@@ -407,7 +407,15 @@ impl Simulation {
             .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
             .fold(0.0, f64::max);
         let t_out = self.output_time(self.next_output);
-        let (dt, limiter) = choose_dt(&self.scene, self.h, self.dx, vmax, self.gravity, self.time, t_out);
+        let (dt, limiter) = choose_dt(
+            &self.scene,
+            self.h,
+            self.dx,
+            vmax,
+            self.gravity,
+            self.time,
+            t_out,
+        );
         info.dt = dt;
         info.limiter = limiter;
         // Velocity projectors.
@@ -631,7 +639,8 @@ impl Simulation {
             // when | |grad phi| - 1 | exceeds 0.15 in the band).
             if self.interface.phi_gradient_deviation > self.scene.scheme.reinit_threshold {
                 let band = 3.5 * self.h;
-                let k = super::surface_tension::reinitialise(&mut self.parts, &self.nb, &self.st, band);
+                let k =
+                    super::surface_tension::reinitialise(&mut self.parts, &self.nb, &self.st, band);
                 self.totals.reinitialised += k as u64;
                 self.totals.reinitialisations += 1;
             }
@@ -639,9 +648,21 @@ impl Simulation {
                 crate::scene::CurvatureScheme::LevelSet => Curvature::LevelSet,
                 crate::scene::CurvatureScheme::Colour => Curvature::Colour,
             };
-            self.interface
-                .compute(&self.parts, &self.nb, &self.st, self.h, self.dx, sigma, method, &mut self.force);
-            if let Some(k) = self.stages.iter().position(|s| *s == stage::SURFACE_TENSION) {
+            self.interface.compute(
+                &self.parts,
+                &self.nb,
+                &self.st,
+                self.h,
+                self.dx,
+                sigma,
+                method,
+                &mut self.force,
+            );
+            if let Some(k) = self
+                .stages
+                .iter()
+                .position(|s| *s == stage::SURFACE_TENSION)
+            {
                 self.stage_seconds[k] += t0.elapsed().as_secs_f64();
             }
         }

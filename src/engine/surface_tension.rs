@@ -188,8 +188,16 @@ pub fn reinitialise(parts: &mut Particles, nb: &Neighbours, st: &Stencils, band:
         .collect();
     let eval = |j: usize, d: Vec2| -> (f64, Vec2) {
         let a = &model[j];
-        let v = a[0] + a[1] * d[0] + a[2] * d[1] + 0.5 * a[3] * d[0] * d[0] + a[4] * d[0] * d[1] + 0.5 * a[5] * d[1] * d[1];
-        let g = [a[1] + a[3] * d[0] + a[4] * d[1], a[2] + a[4] * d[0] + a[5] * d[1]];
+        let v = a[0]
+            + a[1] * d[0]
+            + a[2] * d[1]
+            + 0.5 * a[3] * d[0] * d[0]
+            + a[4] * d[0] * d[1]
+            + 0.5 * a[5] * d[1] * d[1];
+        let g = [
+            a[1] + a[3] * d[0] + a[4] * d[1],
+            a[2] + a[4] * d[0] + a[5] * d[1],
+        ];
         (v, g)
     };
     // Offset from particle j to point q, as seen from particle i (whose offsets are minimum-image).
@@ -258,7 +266,11 @@ pub fn reinitialise(parts: &mut Particles, nb: &Neighbours, st: &Stencils, band:
             if !dist.is_finite() || dist > 2.0 * band || !ok {
                 return None;
             }
-            Some(if phi[i] >= 0.0 { dist.max(1e-12 * band) } else { -dist.max(1e-12 * band) })
+            Some(if phi[i] >= 0.0 {
+                dist.max(1e-12 * band)
+            } else {
+                -dist.max(1e-12 * band)
+            })
         })
         .collect();
     let mut count = 0;

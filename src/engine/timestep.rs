@@ -65,7 +65,11 @@ pub fn choose_dt(
     let mut lim = DtLimit::Output;
     if let (Some(sigma), true) = (scene.sigma(), scene.is_multiphase()) {
         let rmax = scene.phases.iter().map(|p| p.density).fold(0.0, f64::max);
-        let rmin = scene.phases.iter().map(|p| p.density).fold(f64::INFINITY, f64::min);
+        let rmin = scene
+            .phases
+            .iter()
+            .map(|p| p.density)
+            .fold(f64::INFINITY, f64::min);
         dt = 0.5 * (0.5 * (rmax + rmin) * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt();
         lim = DtLimit::Capillary;
     }

@@ -206,16 +206,41 @@ fn presets() -> Vec<Preset> {
         Preset {
             info: || PresetInfo {
                 name: "static-drop",
-                description: "A circular drop at rest in a closed box, no gravity: p_in - p_out = sigma / R",
+                description:
+                    "A circular drop at rest in a closed box, no gravity: p_in - p_out = sigma / R",
                 params: vec![
                     p("resolution", 10.0, 4.0, 80.0, "R / dx"),
-                    p("radius", 0.25, 1e-6, 1e3, "drop radius R (m); the box is 4 R wide"),
+                    p(
+                        "radius",
+                        0.25,
+                        1e-6,
+                        1e3,
+                        "drop radius R (m); the box is 4 R wide",
+                    ),
                     p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
                     p("density_in", 1.0, 1e-3, 1e5, "drop density (kg/m^3)"),
                     p("density_out", 1.0, 1e-3, 1e5, "outer density (kg/m^3)"),
-                    p("viscosity_in", 6.454972e-3, 1e-8, 1e3, "drop viscosity (Pa s); default La = 12000"),
-                    p("viscosity_out", 6.454972e-3, 1e-8, 1e3, "outer viscosity (Pa s)"),
-                    p("viscous_times", 10.0, 0.01, 1e4, "end time in units of mu_max R / sigma"),
+                    p(
+                        "viscosity_in",
+                        6.454972e-3,
+                        1e-8,
+                        1e3,
+                        "drop viscosity (Pa s); default La = 12000",
+                    ),
+                    p(
+                        "viscosity_out",
+                        6.454972e-3,
+                        1e-8,
+                        1e3,
+                        "outer viscosity (Pa s)",
+                    ),
+                    p(
+                        "viscous_times",
+                        10.0,
+                        0.01,
+                        1e4,
+                        "end time in units of mu_max R / sigma",
+                    ),
                     p("jitter", 0.2, 0.0, 0.4, "initial jitter (fraction of dx)"),
                 ],
             },
@@ -249,7 +274,13 @@ fn presets() -> Vec<Preset> {
                     p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
                     p("density_in", 1.0, 1e-3, 1e5, "drop density (kg/m^3)"),
                     p("density_out", 1.0, 1e-3, 1e5, "outer density (kg/m^3)"),
-                    p("viscosity", 0.05, 1e-8, 1e3, "viscosity of both phases (Pa s)"),
+                    p(
+                        "viscosity",
+                        0.05,
+                        1e-8,
+                        1e3,
+                        "viscosity of both phases (Pa s)",
+                    ),
                     p("end", 1.0, 1e-6, 1e4, "end time (s)"),
                 ],
             },
@@ -275,16 +306,41 @@ fn presets() -> Vec<Preset> {
         Preset {
             info: || PresetInfo {
                 name: "oscillating-drop",
-                description: "Mode-2 oscillation of a drop (Morris start, or an ellipse with amplitude > 0)",
+                description:
+                    "Mode-2 oscillation of a drop (Morris start, or an ellipse with amplitude > 0)",
                 params: vec![
                     p("resolution", 10.0, 4.0, 80.0, "R / dx"),
-                    p("radius", 0.2, 1e-6, 1e3, "radius R (m); the box is 5 R wide"),
+                    p(
+                        "radius",
+                        0.2,
+                        1e-6,
+                        1e3,
+                        "radius R (m); the box is 5 R wide",
+                    ),
                     p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
                     p("density_in", 1.0, 1e-3, 1e5, "drop density (kg/m^3)"),
                     p("density_out", 1.0, 1e-3, 1e5, "outer density (kg/m^3)"),
-                    p("kinematic_viscosity", 0.05, 1e-8, 1e3, "nu of both phases (m^2/s)"),
-                    p("v0", 10.0, 0.0, 1e3, "Morris velocity amplitude V0 (m/s); 0 for a shape start"),
-                    p("amplitude", 0.0, 0.0, 0.3, "mode-2 radius perturbation (fraction of R)"),
+                    p(
+                        "kinematic_viscosity",
+                        0.05,
+                        1e-8,
+                        1e3,
+                        "nu of both phases (m^2/s)",
+                    ),
+                    p(
+                        "v0",
+                        10.0,
+                        0.0,
+                        1e3,
+                        "Morris velocity amplitude V0 (m/s); 0 for a shape start",
+                    ),
+                    p(
+                        "amplitude",
+                        0.0,
+                        0.0,
+                        0.3,
+                        "mode-2 radius perturbation (fraction of R)",
+                    ),
                     p("periods", 3.0, 0.5, 50.0, "end time in exact periods"),
                 ],
             },
@@ -292,7 +348,8 @@ fn presets() -> Vec<Preset> {
                 let r = a["radius"];
                 let l = 5.0 * r;
                 let c = 0.5 * l;
-                let omega = (6.0 * a["sigma"] / (r.powi(3) * (a["density_in"] + a["density_out"]))).sqrt();
+                let omega =
+                    (6.0 * a["sigma"] / (r.powi(3) * (a["density_in"] + a["density_out"]))).sqrt();
                 let period = 2.0 * std::f64::consts::PI / omega;
                 let end = a["periods"] * period;
                 let eps = a["amplitude"];

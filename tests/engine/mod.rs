@@ -8,3 +8,4 @@ mod operators;
 mod poisson;
 mod scene;
 mod support;
+mod surface_tension;

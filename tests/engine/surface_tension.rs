@@ -1,0 +1,67 @@
+//! Surface tension (METHOD.md 5, 5a-5c): static drops at density ratios 1, 10, 1000, convergence
+//! with resolution, the textbook curvature for comparison.
+
+use meniscus::engine::run::Status;
+use meniscus::engine::simulation::stage;
+
+use super::support::{error_of, preset, run_scene};
+
+fn drop(sets: &[(&str, &str)]) -> (f64, f64, f64) {
+    let (s, _, _) = run_scene(&preset("static-drop", sets));
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    assert!(s.stages.contains(&stage::SURFACE_TENSION) && !s.stages.contains(&stage::GRAVITY));
+    let (dp, ca, area) = (
+        error_of(&s, "pressure_jump"),
+        error_of(&s, "capillary_number"),
+        error_of(&s, "liquid_area"),
+    );
+    eprintln!("static drop {sets:?}: pressure jump {dp:+.3e}, Ca {ca:.2e}, area {area:+.2e}");
+    (dp, ca, area)
+}
+
+#[test]
+fn static_drop_density_ratio_1() {
+    // Targets: jump within 1 % at R/dx = 20 (goal 0.3 % at 12.5), Ca < 1e-4 after 10 viscous
+    // times. Measured at R/dx = 10: +0.09 %, Ca 5.8e-6.
+    let (dp, ca, area) = drop(&[]);
+    assert!(dp.abs() < 3e-3, "pressure jump error {dp}");
+    assert!(ca < 2e-5, "Ca {ca:e}");
+    assert!(area.abs() < 5e-3, "area {area}");
+}
+
+#[test]
+fn static_drop_density_ratio_10() {
+    let (dp, ca, _) = drop(&[("density_out", "0.1")]);
+    assert!(dp.abs() < 3e-3, "pressure jump error {dp}");
+    assert!(ca < 5e-5, "Ca {ca:e}");
+}
+
+#[test]
+fn static_drop_density_ratio_1000() {
+    // Measured +0.08 %, Ca 1.7e-5 (air-like outer density, equal dynamic viscosity).
+    let (dp, ca, _) = drop(&[("density_out", "0.001")]);
+    assert!(dp.abs() < 3e-3, "pressure jump error {dp}");
+    assert!(ca < 5e-5, "Ca {ca:e}");
+}
+
+#[test]
+fn static_drop_error_falls_with_resolution() {
+    let (e10, _, _) = drop(&[("viscous_times", "4")]);
+    let (e20, ca20, _) = drop(&[("viscous_times", "4"), ("resolution", "20")]);
+    let order = (e10.abs() / e20.abs()).log2();
+    eprintln!("pressure jump order 10 -> 20: {order:.2}");
+    assert!(e20.abs() < 0.6 * e10.abs(), "{e10} -> {e20}");
+    assert!(e20.abs() < 1e-3 && ca20 < 1e-4);
+}
+
+#[test]
+fn textbook_colour_curvature_is_much_worse() {
+    // METHOD.md 5a: -div n of the smoothed colour does not converge on particles.
+    let (dp_c, ca_c, _) = drop(&[("viscous_times", "4"), ("scheme.curvature", "\"colour\"")]);
+    let (dp, ca, _) = drop(&[("viscous_times", "4")]);
+    assert!(
+        dp_c.abs() > 10.0 * dp.abs(),
+        "colour {dp_c} vs level set {dp}"
+    );
+    assert!(ca_c > 10.0 * ca, "colour Ca {ca_c:e} vs {ca:e}");
+}
