@@ -174,10 +174,10 @@ pub fn taylor_green(sim: &mut Simulation) -> CaseValues {
 }
 
 /// The first region of a given kind and its phase's density.
-fn first_region<'a>(
-    sim: &'a Simulation,
+fn first_region(
+    sim: &Simulation,
     pick: impl Fn(&crate::scene::Shape) -> bool,
-) -> Option<&'a crate::scene::Region> {
+) -> Option<&crate::scene::Region> {
     sim.scene().regions.iter().find(|r| pick(&r.shape))
 }
 

@@ -18,7 +18,7 @@ pub const MERGE_FACTOR: f64 = 0.1;
 /// Hole radius as a fraction of h (METHOD.md 4: 0.4-0.5 h).
 pub const HOLE_FACTOR: f64 = 0.45;
 /// Directions probed around every fluid particle.
-const PROBES: usize = 8;
+const PROBES: usize = 16;
 
 /// What one pass changed.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
@@ -75,7 +75,7 @@ pub fn manage(
             continue;
         }
         for m in 0..PROBES {
-            let a = std::f64::consts::TAU * (m as f64 + 0.5) / PROBES as f64;
+            let a = std::f64::consts::TAU * m as f64 / PROBES as f64;
             let off = [r * a.cos(), r * a.sin()];
             let xc = [parts.x[i][0] + off[0], parts.x[i][1] + off[1]];
             if !inside_fluid(domain, xc, wall_clearance) {

@@ -381,11 +381,16 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 if !s.is_multiphase() {
                     return err("case", "a drop case needs a second phase in a region");
                 }
-                let ok = s.regions.iter().any(|r| match (&r.shape, case) {
-                    (Shape::Circle { .. }, Case::StaticDrop) => true,
-                    (Shape::Rectangle { .. }, Case::SquareDrop) => true,
-                    (Shape::Circle { .. } | Shape::Ellipse { .. }, Case::OscillatingDrop) => true,
-                    _ => false,
+                let ok = s.regions.iter().any(|r| {
+                    matches!(
+                        (&r.shape, case),
+                        (Shape::Circle { .. }, Case::StaticDrop)
+                            | (Shape::Rectangle { .. }, Case::SquareDrop)
+                            | (
+                                Shape::Circle { .. } | Shape::Ellipse { .. },
+                                Case::OscillatingDrop
+                            )
+                    )
                 });
                 if !ok {
                     return err("case", "the case's drop shape (circle, rectangle or ellipse) is not among the regions");

@@ -118,3 +118,65 @@ fn an_ill_conditioned_cloud_falls_back_and_says_so() {
         assert!(c.iter().all(|v| v.is_finite()), "no garbage: {c:?}");
     }
 }
+
+/// Particle management: a close pair is merged, a hole is filled with least-squares values
+/// (exact for a linear field), and nothing happens on a regular lattice.
+#[test]
+fn particle_management_merges_pairs_and_fills_holes() {
+    use meniscus::engine::management::manage;
+    use meniscus::engine::particles::Particles;
+    let m = 20;
+    let (mut x, _, _) = cloud(m, 0.0, 1);
+    let h = 3.0 / m as f64;
+    let dx = 1.0 / m as f64;
+    let lin = |p: [f64; 2]| 2.0 + 3.0 * p[0] - p[1];
+    let build = |x: &Vec<[f64; 2]>| {
+        let n = x.len();
+        Particles {
+            x: x.clone(),
+            v: x.iter().map(|&p| [lin(p), 0.0]).collect(),
+            p: x.iter().map(|&p| lin(p)).collect(),
+            phase: vec![0; n],
+            phi: vec![0.0; n],
+            n_wall: 0,
+            wall_normal: vec![],
+            wall_bc: vec![],
+        }
+    };
+    let run = |parts: &mut Particles| {
+        let mut nb = Neighbours::default();
+        nb.build(&unit_box(), &parts.x, h);
+        let mut st = Stencils::default();
+        st.build(&nb, h);
+        manage(parts, &nb, &st, &unit_box(), h, 0.5 * dx)
+    };
+    let mut regular = build(&x);
+    let s = run(&mut regular);
+    assert_eq!(
+        (s.filled, s.merged),
+        (0, 0),
+        "a regular lattice needs nothing"
+    );
+    // Open a hole: remove the 3x3 block around the centre; add a close pair elsewhere.
+    let centre = [0.5, 0.5];
+    x.retain(|p| (p[0] - centre[0]).abs() > 1.5 * dx || (p[1] - centre[1]).abs() > 1.5 * dx);
+    x.push([0.25 + 0.05 * dx, 0.25]);
+    let n0 = x.len();
+    let mut parts = build(&x);
+    let s = run(&mut parts);
+    assert_eq!(s.merged, 1, "the close pair");
+    assert!(s.filled >= 1, "the hole");
+    assert_eq!(parts.len(), n0 - 1 + s.filled);
+    for i in n0 - 1..parts.len() {
+        let p = parts.x[i];
+        assert!(
+            (p[0] - 0.5).abs() < 2.0 * dx && (p[1] - 0.5).abs() < 2.0 * dx,
+            "filled at {p:?}"
+        );
+        assert!(
+            (parts.p[i] - lin(p)).abs() < 1e-9,
+            "LS value exact for a linear field"
+        );
+        assert!((parts.v[i][0] - lin(p)).abs() < 1e-9);
+    }
+}
