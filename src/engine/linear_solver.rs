@@ -414,6 +414,8 @@ pub struct SystemSolver {
     pub refactor_after: usize,
     /// Number of factorisations so far.
     pub factorisations: usize,
+    /// Seconds spent factorising.
+    pub factor_seconds: f64,
 }
 
 impl SystemSolver {
@@ -424,11 +426,9 @@ impl SystemSolver {
             pc: None,
             factored: None,
             tol,
-            refactor_after: std::env::var("MENISCUS_REFACTOR")
-                .ok()
-                .and_then(|v| v.parse().ok())
-                .unwrap_or(25),
+            refactor_after: 25,
             factorisations: 0,
+            factor_seconds: 0.0,
         }
     }
 
@@ -440,6 +440,13 @@ impl SystemSolver {
     /// although the system is consistent. The shifted factorisation is regular and, used as a
     /// preconditioner, leaves the converged solution exact for A.
     pub fn refactor(&mut self, a: &Csr) -> Result<(), SolverError> {
+        let t0 = std::time::Instant::now();
+        let r = self.refactor_inner(a);
+        self.factor_seconds += t0.elapsed().as_secs_f64();
+        r
+    }
+
+    fn refactor_inner(&mut self, a: &Csr) -> Result<(), SolverError> {
         match self.kind {
             PcKind::Lu => {
                 let mut shifted = a.clone();

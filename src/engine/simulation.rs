@@ -126,6 +126,7 @@ pub struct Simulation {
     management_on: bool,
     stages: Vec<&'static str>,
     stage_seconds: Vec<f64>,
+    pressure_assembly_seconds: f64,
     // Step work arrays, reused.
     nb: Neighbours,
     st: Stencils,
@@ -228,6 +229,7 @@ impl Simulation {
             management_on,
             stages,
             stage_seconds: vec![0.0; nst],
+            pressure_assembly_seconds: 0.0,
             nb: Neighbours::default(),
             st: Stencils::default(),
             lists_valid: false,
@@ -262,13 +264,27 @@ impl Simulation {
         &self.stages
     }
 
-    /// Seconds spent per stage so far, aligned with [`Self::stages`].
+    /// Seconds spent per stage so far, aligned with [`Self::stages`], followed by the split of
+    /// the pressure stage (`pressure.assembly`, `pressure.factorisation`, and the Krylov
+    /// iterations as `pressure.iterations`).
     pub fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
-        self.stages
+        let mut v: Vec<(&'static str, f64)> = self
+            .stages
             .iter()
             .copied()
             .zip(self.stage_seconds.iter().copied())
-            .collect()
+            .collect();
+        let total = self
+            .stages
+            .iter()
+            .position(|s| *s == stage::PRESSURE)
+            .map(|k| self.stage_seconds[k])
+            .unwrap_or(0.0);
+        let fact = self.pressure_solver.factor_seconds;
+        v.push(("pressure.assembly", self.pressure_assembly_seconds));
+        v.push(("pressure.factorisation", fact));
+        v.push(("pressure.iterations", (total - self.pressure_assembly_seconds - fact).max(0.0)));
+        v
     }
 
     /// True when the scene has more than one phase present.
@@ -513,6 +529,7 @@ impl Simulation {
                 &mut self.pb,
             );
             let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
+            self.pressure_assembly_seconds += t0.elapsed().as_secs_f64();
             self.psol.clear();
             self.psol.extend_from_slice(&self.parts.p);
             self.psol.push(self.last.gauge_lambda);
