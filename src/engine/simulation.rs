@@ -283,7 +283,10 @@ impl Simulation {
         let fact = self.pressure_solver.factor_seconds;
         v.push(("pressure.assembly", self.pressure_assembly_seconds));
         v.push(("pressure.factorisation", fact));
-        v.push(("pressure.iterations", (total - self.pressure_assembly_seconds - fact).max(0.0)));
+        v.push((
+            "pressure.iterations",
+            (total - self.pressure_assembly_seconds - fact).max(0.0),
+        ));
         v
     }
 

@@ -4,6 +4,7 @@
 mod checkpoint;
 mod cli;
 mod flows;
+mod fuzz;
 mod operators;
 mod poisson;
 mod scene;
