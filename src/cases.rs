@@ -293,3 +293,77 @@ pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
     }
     2.0 * (ext[ext.len() - 1] - ext[0]) / (ext.len() - 1) as f64
 }
+
+/// Rayleigh-Taylor: the interface mode amplitude a(t) (least-squares cosine fit of the phi = 0
+/// crossings) against the linear theory. From rest, a(t) = a0 cosh(s t) for s^2 > 0 and
+/// a0 cos(sqrt(-s^2) t) for s^2 < 0; the measured rate is acosh(a / a0) / t at the latest record
+/// still in the linear regime (a < a0 + 0.1 / k), the exact one sqrt(A g k - sigma k^3 /
+/// (rho_h + rho_l)) (NaN when the mode is stable: then `amplitude_growth` = max a / a0 - 1 is
+/// what to watch).
+pub fn rayleigh_taylor(sim: &mut Simulation) -> CaseValues {
+    let scene = sim.scene().clone();
+    let (level, a0, lambda) = scene
+        .regions
+        .iter()
+        .find_map(|r| match r.shape {
+            crate::scene::Shape::Wave {
+                level,
+                amplitude,
+                wavelength,
+            } => Some((level, amplitude, wavelength)),
+            _ => None,
+        })
+        .unwrap_or((f64::NAN, f64::NAN, f64::NAN));
+    let k = 2.0 * PI / lambda;
+    let g = scene.gravity_vector().map(|g| -g[1]).unwrap_or(0.0);
+    // Heavy above: phases[0] the background above the wave, the region's phase below.
+    let rho_up = scene.phases[0].density;
+    let rho_down = scene
+        .regions
+        .iter()
+        .find(|r| matches!(r.shape, crate::scene::Shape::Wave { .. }))
+        .and_then(|r| scene.phase_index(&r.phase))
+        .map(|i| scene.phases[i].density)
+        .unwrap_or(f64::NAN);
+    let atwood = (rho_up - rho_down) / (rho_up + rho_down);
+    let sigma = scene.sigma().unwrap_or(0.0);
+    let s2 = atwood * g * k - sigma * k.powi(3) / (rho_up + rho_down);
+    let pts = crate::engine::diagnostics::zero_crossings(sim);
+    let (mut c, mut m) = (0.0, 0.0);
+    let x0 = sim.domain.min[0];
+    for p in &pts {
+        let w = (k * (p[0] - x0)).cos();
+        c += (p[1] - level) * w;
+        m += w * w;
+    }
+    let amp = if m > 0.0 { c / m } else { f64::NAN };
+    if sim.history.last().map(|h| h[0]) != Some(sim.time) {
+        sim.history.push([sim.time, amp]);
+    }
+    let linear: Vec<[f64; 2]> = sim
+        .history
+        .iter()
+        .copied()
+        .filter(|h| h[0] > 0.0 && h[1].abs() < a0.abs() + 0.1 / k)
+        .collect();
+    let rate = linear
+        .last()
+        .map(|h| ((h[1] / a0).max(1.0)).acosh() / h[0])
+        .unwrap_or(f64::NAN);
+    let growth = sim
+        .history
+        .iter()
+        .map(|h| h[1] / a0)
+        .fold(f64::NEG_INFINITY, f64::max)
+        - 1.0;
+    let exact = if s2 > 0.0 { s2.sqrt() } else { f64::NAN };
+    let mut cv = CaseValues::default();
+    cv.measured.push("interface_amplitude", amp);
+    cv.measured.push("growth_rate", rate);
+    cv.measured.push("amplitude_growth", growth);
+    cv.analytic.push("growth_rate", exact);
+    cv.analytic.push("growth_rate_squared", s2);
+    cv.errors.push("growth_rate", rate / exact - 1.0);
+    cv.errors.push("amplitude_growth", growth);
+    cv
+}

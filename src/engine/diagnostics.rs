@@ -111,6 +111,7 @@ pub fn record(sim: &mut Simulation) -> (Record, CaseValues) {
         Some(Case::StaticDrop) => cases::static_drop(sim, &r),
         Some(Case::SquareDrop) => cases::square_drop(sim, &r),
         Some(Case::OscillatingDrop) => cases::oscillating_drop(sim, &r),
+        Some(Case::RayleighTaylor) => cases::rayleigh_taylor(sim),
         None => CaseValues::default(),
     };
     for (k, v) in &cv.measured.values {

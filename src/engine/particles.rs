@@ -110,6 +110,11 @@ pub fn shape_contains(shape: &Shape, x: Vec2) -> bool {
             let d = [(x[0] - center[0]) / radii[0], (x[1] - center[1]) / radii[1]];
             d[0] * d[0] + d[1] * d[1] <= 1.0
         }
+        Shape::Wave {
+            level,
+            amplitude,
+            wavelength,
+        } => x[1] <= level + amplitude * (std::f64::consts::TAU * x[0] / wavelength).cos(),
     }
 }
 
@@ -334,6 +339,17 @@ pub fn shape_distance(shape: &Shape, dom: &Box2, x: Vec2) -> f64 {
         }
         Shape::Circle { center, radius } => {
             radius - ((x[0] - center[0]).powi(2) + (x[1] - center[1]).powi(2)).sqrt()
+        }
+        Shape::Wave {
+            level,
+            amplitude,
+            wavelength,
+        } => {
+            // First-order distance to the curve: (y_c(x) - y) / sqrt(1 + y_c'(x)^2).
+            let k = std::f64::consts::TAU / wavelength;
+            let yc = level + amplitude * (k * x[0]).cos();
+            let slope = -amplitude * k * (k * x[0]).sin();
+            (yc - x[1]) / (1.0 + slope * slope).sqrt()
         }
         Shape::Ellipse { center, radii } => {
             let q = [(x[0] - center[0]) / radii[0], (x[1] - center[1]) / radii[1]];

@@ -233,6 +233,16 @@ pub enum Shape {
         /// Semi-axes (m).
         radii: Vec<f64>,
     },
+    /// Everything below the curve y = level + amplitude cos(2 pi x / wavelength) (a perturbed
+    /// layer, e.g. for Rayleigh-Taylor).
+    Wave {
+        /// Mean height of the curve (m).
+        level: f64,
+        /// Amplitude (m).
+        amplitude: f64,
+        /// Wavelength (m).
+        wavelength: f64,
+    },
 }
 
 /// Initial velocity.
@@ -399,6 +409,9 @@ pub enum Case {
     /// A square drop of side a (the first rectangle region) relaxing to a circle of radius
     /// a / sqrt(pi) with p_in - p_out = sigma sqrt(pi) / a.
     SquareDrop,
+    /// Linear Rayleigh-Taylor growth of the interface mode of the first wave region:
+    /// s^2 = A g k - sigma k^3 / (rho_h + rho_l) (a stable mode when s^2 < 0).
+    RayleighTaylor,
     /// Mode-2 oscillation of a drop of radius R (the first circle or ellipse region, mean
     /// radius): omega^2 = 6 sigma / (R^3 (rho_i + rho_o)).
     OscillatingDrop,

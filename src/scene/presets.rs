@@ -375,6 +375,48 @@ fn presets() -> Vec<Preset> {
                 })
             },
         },
+        Preset {
+            info: || PresetInfo {
+                name: "rayleigh-taylor",
+                description: "Heavy fluid above light, one interface wavelength perturbed, with surface tension: linear growth (or, below the cut-off wavelength, none)",
+                params: vec![
+                    p("resolution", 24.0, 8.0, 200.0, "particles per wavelength"),
+                    p("wavelength", 1.0, 1e-6, 1e3, "perturbation wavelength (m); the box is 1 x 2 wavelengths"),
+                    p("amplitude", 0.01, 1e-6, 0.1, "initial amplitude (fraction of the wavelength)"),
+                    p("density_heavy", 3.0, 1e-3, 1e5, "upper fluid density (kg/m^3)"),
+                    p("density_light", 1.0, 1e-3, 1e5, "lower fluid density (kg/m^3)"),
+                    p("kinematic_viscosity", 1e-4, 1e-8, 10.0, "nu of both fluids (m^2/s)"),
+                    p("gravity", 1.0, 1e-3, 1e3, "gravity magnitude (m/s^2)"),
+                    p("sigma", 0.01, 0.0, 1e3, "surface tension (N/m)"),
+                    p("end_growth_times", 2.0, 0.1, 20.0, "end time in units of 1 / sqrt(A g k)"),
+                ],
+            },
+            build: |a| {
+                let l = a["wavelength"];
+                let k = std::f64::consts::TAU / l;
+                let (rh, rl) = (a["density_heavy"], a["density_light"]);
+                let atwood = (rh - rl) / (rh + rl);
+                let t0 = 1.0 / (atwood * a["gravity"] * k).sqrt();
+                let end = a["end_growth_times"] * t0;
+                let nu = a["kinematic_viscosity"];
+                json!({
+                    "name": "rayleigh-taylor",
+                    "domain": {"min": [0.0, 0.0], "max": [l, 2.0 * l]},
+                    "boundaries": {"x_min": {"type": "periodic"}, "x_max": {"type": "periodic"},
+                                   "y_min": {"type": "wall", "slip": "free_slip"}, "y_max": {"type": "wall", "slip": "free_slip"}},
+                    "spacing": l / a["resolution"],
+                    "phases": [{"name": "heavy", "density": rh, "viscosity": nu * rh},
+                               {"name": "light", "density": rl, "viscosity": nu * rl}],
+                    "regions": [{"phase": "light", "shape": {"type": "wave", "level": l, "amplitude": a["amplitude"] * l, "wavelength": l}}],
+                    "gravity": [0.0, -a["gravity"]],
+                    "surface_tension": a["sigma"],
+                    "time": {"end": end, "cfl": 0.2},
+                    "output": {"interval": end / 40.0},
+                    "jitter": 0.1,
+                    "case": {"type": "rayleigh_taylor"}
+                })
+            },
+        },
     ]
 }
 

@@ -243,6 +243,19 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                     [center[0] + radius, center[1] + radius],
                 )
             }
+            Shape::Wave {
+                level,
+                amplitude,
+                wavelength,
+            } => {
+                finite(&format!("{base}.level"), *level)?;
+                finite(&format!("{base}.amplitude"), *amplitude)?;
+                positive(&format!("{base}.wavelength"), *wavelength)?;
+                (
+                    [s.domain.min[0], s.domain.min[1] - 1.0],
+                    [s.domain.max[0], level + amplitude.abs()],
+                )
+            }
             Shape::Ellipse { center, radii } => {
                 vector(&format!("{base}.center"), center, dim)?;
                 vector(&format!("{base}.radii"), radii, dim)?;
@@ -375,6 +388,14 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 }
                 if s.phases.len() != 1 || s.phases[0].viscosity <= 0.0 {
                     return err("case", "poiseuille needs one viscous phase");
+                }
+            }
+            Case::RayleighTaylor => {
+                if !s.regions.iter().any(|r| matches!(r.shape, Shape::Wave { .. })) {
+                    return err("case", "rayleigh_taylor needs a region of shape wave");
+                }
+                if s.gravity_vector().map(|g| g[1] < 0.0 && g[0] == 0.0) != Some(true) {
+                    return err("case", "rayleigh_taylor needs gravity along -y");
                 }
             }
             Case::StaticDrop | Case::SquareDrop | Case::OscillatingDrop => {
