@@ -229,8 +229,8 @@ pub fn square_drop(sim: &Simulation, r: &Record) -> CaseValues {
 }
 
 /// Oscillating drop, mode 2 in 2D: omega^2 = 6 sigma / (R^3 (rho_i + rho_o)); the period is
-/// measured from successive extrema of the shape moment sum (x - xc)^2 - (y - yc)^2 over the
-/// liquid particles (parabolic refinement of each extremum), twice the mean spacing.
+/// measured from the quarter-period events (extrema and zero crossings) of the shape moment
+/// sum (x - xc)^2 - (y - yc)^2 over the liquid particles.
 pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     let scene = sim.scene().clone();
     let reg = scene.regions.iter().find(|r| {
@@ -269,9 +269,16 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     cv
 }
 
-/// Period of an oscillating signal from its interior extrema (t, value) samples.
+/// Period of a signal oscillating about zero from its quarter-period events: interior extrema
+/// (parabolic refinement) and zero crossings (linear interpolation), T = 4 x mean spacing.
 pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
     let mut ext = Vec::new();
+    for k in 1..h.len() {
+        let (a, b) = (h[k - 1], h[k]);
+        if a[1] != 0.0 && a[1].signum() != b[1].signum() {
+            ext.push(a[0] + (b[0] - a[0]) * a[1] / (a[1] - b[1]));
+        }
+    }
     for k in 1..h.len().saturating_sub(1) {
         let (a, b, c) = (h[k - 1], h[k], h[k + 1]);
         let is_max = b[1] > a[1] && b[1] >= c[1];
@@ -291,7 +298,8 @@ pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
     if ext.len() < 2 {
         return f64::NAN;
     }
-    2.0 * (ext[ext.len() - 1] - ext[0]) / (ext.len() - 1) as f64
+    ext.sort_by(|a, b| a.total_cmp(b));
+    4.0 * (ext[ext.len() - 1] - ext[0]) / (ext.len() - 1) as f64
 }
 
 /// Rayleigh-Taylor: the interface mode amplitude a(t) (least-squares cosine fit of the phi = 0

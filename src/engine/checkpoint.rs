@@ -170,15 +170,23 @@ fn pairs(v: Vec<f64>) -> Vec<[f64; 2]> {
     v.chunks_exact(2).map(|c| [c[0], c[1]]).collect()
 }
 
-/// Restore a state saved by [`save`].
+/// Restore a state saved by [`save`], validating its scene against the default limits.
 pub fn restore(bytes: &[u8]) -> Result<Simulation, EngineError> {
+    restore_with_limits(bytes, &crate::scene::Limits::default())
+}
+
+/// Restore a state saved by [`save`], validating its scene against `limits`.
+pub fn restore_with_limits(
+    bytes: &[u8],
+    limits: &crate::scene::Limits,
+) -> Result<Simulation, EngineError> {
     let mut r = Rd(bytes);
     if r.take(8)? != MAGIC {
         return Err(EngineError::Checkpoint("not a meniscus checkpoint".into()));
     }
     let scene: Scene = serde_json::from_slice(r.bytes()?)
         .map_err(|e| EngineError::Checkpoint(format!("scene: {e}")))?;
-    crate::scene::validate_scene(&scene, &crate::scene::Limits::default())?;
+    crate::scene::validate_scene(&scene, limits)?;
     let time = r.f64()?;
     let step = r.u64()?;
     let next_output = r.u64()?;

@@ -158,7 +158,14 @@ pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
     }
     let (final_, cv) = match last {
         Some((r, cv)) if status == Status::Completed => (r, cv),
-        _ => record(sim),
+        _ => {
+            // The final record of an interrupted run must not change the state (a checkpoint
+            // taken afterwards resumes exactly): keep the case history as it was.
+            let len = sim.history.len();
+            let r = record(sim);
+            sim.history.truncate(len);
+            r
+        }
     };
     let cpu = match (cpu0, process_cpu_seconds()) {
         (Some(a), Some(b)) => Some(b - a),

@@ -305,6 +305,13 @@ impl Simulation {
         self.time >= self.scene.time.end * (1.0 - 1e-12)
     }
 
+    /// Number of output records a complete run writes (t = 0, every interval, and the end).
+    pub fn output_count(&self) -> u64 {
+        let iv = self.scene.output_interval();
+        let k = (self.scene.time.end / iv * (1.0 - 1e-12)).ceil() as u64;
+        k + 1
+    }
+
     /// Time of output record k.
     pub fn output_time(&self, k: u64) -> f64 {
         (k as f64 * self.scene.output_interval()).min(self.scene.time.end)

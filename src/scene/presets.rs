@@ -376,7 +376,8 @@ fn presets() -> Vec<Preset> {
             },
         },
         Preset {
-            info: || PresetInfo {
+            info: || {
+                PresetInfo {
                 name: "rayleigh-taylor",
                 description: "Heavy fluid above light, one interface wavelength perturbed, with surface tension: linear growth (or, below the cut-off wavelength, none)",
                 params: vec![
@@ -390,6 +391,7 @@ fn presets() -> Vec<Preset> {
                     p("sigma", 0.01, 0.0, 1e3, "surface tension (N/m)"),
                     p("end_growth_times", 2.0, 0.1, 20.0, "end time in units of 1 / sqrt(A g k)"),
                 ],
+            }
             },
             build: |a| {
                 let l = a["wavelength"];
@@ -463,10 +465,22 @@ pub fn build(name: &str, params: &BTreeMap<String, Value>) -> Result<Scene, Scen
         }
     }
     let mut doc = (preset.build)(&values);
+    let keys: Vec<String> = overrides.iter().map(|(k, _)| k.clone()).collect();
     for (path, value) in overrides {
         set_path(&mut doc, &path, value)?;
     }
-    Scene::from_value(doc)
+    // An error in an overridden field is reported as the parameter the caller gave.
+    Scene::from_value(doc).map_err(|e| {
+        let dotted = e.field.replace('[', ".").replace(']', "");
+        if keys
+            .iter()
+            .any(|k| dotted == *k || dotted.starts_with(&format!("{k}.")))
+        {
+            SceneError::new(format!("params.{}", e.field), e.reason)
+        } else {
+            e
+        }
+    })
 }
 
 /// Replace the value at a dotted path (numeric parts index arrays); creates object members.

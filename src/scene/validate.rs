@@ -391,7 +391,11 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 }
             }
             Case::RayleighTaylor => {
-                if !s.regions.iter().any(|r| matches!(r.shape, Shape::Wave { .. })) {
+                if !s
+                    .regions
+                    .iter()
+                    .any(|r| matches!(r.shape, Shape::Wave { .. }))
+                {
                     return err("case", "rayleigh_taylor needs a region of shape wave");
                 }
                 if s.gravity_vector().map(|g| g[1] < 0.0 && g[0] == 0.0) != Some(true) {
