@@ -8,6 +8,7 @@ pub mod cases;
 pub mod engine;
 pub mod output;
 pub mod scene;
+pub mod service;
 
 pub use engine::{EngineError, Simulation};
 pub use scene::{Scene, SceneError};

@@ -34,6 +34,39 @@ enum Cmd {
     },
     /// List the built-in scenes.
     Presets,
+    /// Start the simulation service (HTTP + WebSocket job server with an embedded store).
+    Serve {
+        /// Listen address (env MENISCUS_ADDR).
+        #[arg(long)]
+        addr: Option<std::net::SocketAddr>,
+        /// Data directory: database, frames, checkpoints (env MENISCUS_DATA_DIR).
+        #[arg(long)]
+        data_dir: Option<PathBuf>,
+        /// Jobs that run at once (env MENISCUS_WORKERS).
+        #[arg(long)]
+        workers: Option<usize>,
+        /// Largest request body in bytes (env MENISCUS_MAX_BODY_BYTES).
+        #[arg(long)]
+        max_body_bytes: Option<usize>,
+        /// Largest particle count of a job (env MENISCUS_MAX_PARTICLES).
+        #[arg(long)]
+        max_particles: Option<usize>,
+        /// Largest number of output records of a job (env MENISCUS_MAX_OUTPUTS).
+        #[arg(long)]
+        max_outputs: Option<usize>,
+        /// Largest number of queued jobs (env MENISCUS_MAX_QUEUED).
+        #[arg(long)]
+        max_queued: Option<usize>,
+        /// Largest number of frames stored per job (env MENISCUS_MAX_FRAMES).
+        #[arg(long)]
+        max_frames: Option<usize>,
+        /// Largest frame rate sent to one socket client (env MENISCUS_STREAM_FPS).
+        #[arg(long)]
+        stream_fps: Option<f64>,
+        /// Steps between checkpoints (env MENISCUS_CHECKPOINT_EVERY).
+        #[arg(long)]
+        checkpoint_every: Option<u64>,
+    },
     /// Print a built-in scene as JSON.
     Preset {
         /// Preset name.
@@ -81,6 +114,56 @@ fn real_main() -> anyhow::Result<ExitCode> {
                 Status::Diverged => ExitCode::from(3),
                 Status::Cancelled | Status::Failed => ExitCode::from(1),
             })
+        }
+        Cmd::Serve {
+            addr,
+            data_dir,
+            workers,
+            max_body_bytes,
+            max_particles,
+            max_outputs,
+            max_queued,
+            max_frames,
+            stream_fps,
+            checkpoint_every,
+        } => {
+            let mut c = meniscus::service::Config::from_env()?;
+            if let Some(v) = addr {
+                c.addr = v;
+            }
+            if let Some(v) = data_dir {
+                c.data_dir = v;
+            }
+            if let Some(v) = workers {
+                c.workers = v;
+            }
+            if let Some(v) = max_body_bytes {
+                c.max_body_bytes = v;
+            }
+            if let Some(v) = max_particles {
+                c.max_particles = v;
+            }
+            if let Some(v) = max_outputs {
+                c.max_outputs = v;
+            }
+            if let Some(v) = max_queued {
+                c.max_queued = v;
+            }
+            if let Some(v) = max_frames {
+                c.max_frames = v;
+            }
+            if let Some(v) = stream_fps {
+                c.stream_fps = v;
+            }
+            if let Some(v) = checkpoint_every {
+                c.checkpoint_every = v;
+            }
+            let rt = tokio::runtime::Builder::new_multi_thread()
+                .enable_all()
+                .build()
+                .context("starting the async runtime")?;
+            rt.block_on(meniscus::service::serve(c))?;
+            Ok(ExitCode::SUCCESS)
         }
         Cmd::Presets => {
             for p in presets::list() {
