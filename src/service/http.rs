@@ -314,9 +314,10 @@ pub(crate) fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, 
     p.map(|Path(id)| id).map_err(|_| ApiError::NotFound("no such job".into()))
 }
 
-async fn get_job(State(st): State<AppState>, p: Result<Path<String>, PathRejection>) -> Result<Json<Value>, ApiError> {
+async fn get_job(State(st): State<AppState>, p: Result<Path<String>, PathRejection>) -> Result<Response, ApiError> {
     let id = path_id(p)?;
-    Ok(Json(job_of(&st, &id)?.to_json(true)))
+    let text = job_of(&st, &id)?.to_json_text(true);
+    Ok(([(header::CONTENT_TYPE, "application/json")], text).into_response())
 }
 
 async fn cancel_job(State(st): State<AppState>, p: Result<Path<String>, PathRejection>) -> Result<Response, ApiError> {

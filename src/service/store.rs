@@ -237,11 +237,6 @@ pub fn rfc3339(ms: i64) -> String {
 impl JobRecord {
     /// The JSON of the record for the API; `full` adds the scene and the summary.
     pub fn to_json(&self, full: bool) -> Value {
-        let parse = |s: &Option<String>| {
-            s.as_deref()
-                .and_then(|t| serde_json::from_str::<Value>(t).ok())
-                .unwrap_or(Value::Null)
-        };
         let mut v = serde_json::json!({
             "id": self.id,
             "name": self.name,
@@ -262,12 +257,41 @@ impl JobRecord {
         }
         if full {
             v["scene"] = serde_json::from_str(&self.scene).unwrap_or(Value::Null);
-            if self.summary.is_some() {
-                v["summary"] = parse(&self.summary);
-            }
         }
         v
     }
+
+    /// The JSON text of the record for the API; `full` adds the scene and the summary (the
+    /// engine's text as stored, so numbers are exactly those of `meniscus run`'s summary.json).
+    pub fn to_json_text(&self, full: bool) -> String {
+        let v = self.to_json(full);
+        if full {
+            with_raw_summary(v, self.summary.as_deref())
+        } else {
+            v.to_string()
+        }
+    }
+}
+
+/// `head` (a JSON object) as text with a `"summary"` member holding `summary`, a stored JSON
+/// text, spliced in verbatim (a parse and re-print could change a float's last digit).
+pub fn with_raw_summary(head: Value, summary: Option<&str>) -> String {
+    let mut s = head.to_string();
+    let raw = summary
+        .map(str::trim)
+        .filter(|t| t.starts_with('{') && serde_json::from_str::<serde::de::IgnoredAny>(t).is_ok());
+    if let Some(raw) = raw {
+        if s.ends_with('}') {
+            s.pop();
+            if !s.ends_with('{') {
+                s.push(',');
+            }
+            s.push_str("\"summary\":");
+            s.push_str(raw);
+            s.push('}');
+        }
+    }
+    s
 }
 
 #[cfg(test)]

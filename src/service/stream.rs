@@ -123,8 +123,10 @@ async fn live_session(
     closed: &mut tokio::sync::oneshot::Receiver<()>,
     fps: f64,
 ) -> Result<(), Gone> {
-    let (history, status, mut events) = live.subscribe();
-    // The meta message exists once a worker has built the simulation.
+    // The meta message exists once a worker has built the simulation; until then only a final
+    // status (a job cancelled while queued) matters. The history is complete, so subscribing
+    // after the meta loses nothing.
+    let (_, status, mut early) = live.subscribe();
     let mut meta_rx = live.meta.subscribe();
     let meta = loop {
         let current = meta_rx.borrow_and_update().clone();
@@ -137,7 +139,7 @@ async fn live_session(
         }
         tokio::select! {
             r = meta_rx.changed() => if r.is_err() { break None },
-            ev = events.recv() => if let Ok(Event::Status(s)) = ev {
+            ev = early.recv() => if let Ok(Event::Status(s)) = ev {
                 text(tx, &s).await?;
                 return Ok(());
             },
@@ -145,9 +147,11 @@ async fn live_session(
             _ = st.shutdown.cancelled() => return Ok(()),
         }
     };
+    drop(early);
     if let Some(m) = meta {
         text(tx, &m).await?;
     }
+    let (history, status, mut events) = live.subscribe();
     let mut frames = live.frame.subscribe();
     let latest = frames.borrow_and_update().clone();
     if let Some(f) = latest {
@@ -177,7 +181,8 @@ async fn live_session(
                     }
                 }
                 Ok(Event::Status(s)) => {
-                    let latest = frames.borrow_and_update().clone();
+                    let unsent = pending || frames.has_changed().unwrap_or(false);
+                    let latest = frames.borrow_and_update().clone().filter(|_| unsent);
                     if let Some(f) = latest {
                         send(tx, Message::Binary(f)).await?;
                     }

@@ -150,20 +150,14 @@ pub fn diagnostics_message(index: u64, record_json: &str) -> String {
 
 /// The `{"type": "status", ...}` message of a finished job.
 pub fn status_message(job: &JobRecord) -> String {
-    let summary = job
-        .summary
-        .as_deref()
-        .and_then(|s| serde_json::from_str::<Value>(s).ok())
-        .unwrap_or(Value::Null);
-    json!({
+    let head = json!({
         "type": "status",
         "id": job.id,
         "status": job.status.as_str(),
         "reason": job.reason,
         "progress": job.progress,
-        "summary": summary,
-    })
-    .to_string()
+    });
+    super::store::with_raw_summary(head, job.summary.as_deref())
 }
 
 /// The stream's meta message: what every frame holds and what the scene looks like.
@@ -313,6 +307,11 @@ impl Observer for JobObserver<'_> {
         match self.ctx.stop.mode() {
             StopMode::Run => Control::Continue,
             mode => {
+                // Checkpoint here, between steps: after `run` returns, the engine has already
+                // computed its final record, which a resumed run must not see.
+                if mode == StopMode::Release {
+                    self.checkpoint(sim);
+                }
                 self.shutdown = Some(mode);
                 Control::Stop
             }
@@ -476,7 +475,6 @@ fn run_job(ctx: &WorkerCtx, wid: &str, job: JobRecord) {
     if summary.status == Status::Cancelled {
         match obs.shutdown {
             Some(StopMode::Release) => {
-                obs.checkpoint(&sim);
                 let _ = ctx.store.release(id, wid);
                 return;
             }
