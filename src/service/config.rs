@@ -84,7 +84,9 @@ impl Config {
         if let Some(v) = env_parse("MENISCUS_WORKERS")? {
             c.workers = v;
         }
-        c.token = std::env::var("MENISCUS_TOKEN").ok().filter(|t| !t.is_empty());
+        c.token = std::env::var("MENISCUS_TOKEN")
+            .ok()
+            .filter(|t| !t.is_empty());
         if let Some(v) = env_parse("MENISCUS_MAX_BODY_BYTES")? {
             c.max_body_bytes = v;
         }

@@ -30,7 +30,10 @@ pub fn encode(f: &Frame) -> Vec<u8> {
     let n = f.len();
     let floats: usize = 2 * n + f.fields.iter().map(|x| x.components * n).sum::<usize>();
     let mut b = Vec::with_capacity(
-        HEADER_LEN + FIELD_DESC_LEN * f.fields.len() + 4 * floats + f.phase.as_ref().map_or(0, Vec::len),
+        HEADER_LEN
+            + FIELD_DESC_LEN * f.fields.len()
+            + 4 * floats
+            + f.phase.as_ref().map_or(0, Vec::len),
     );
     b.extend_from_slice(MAGIC);
     b.extend_from_slice(&VERSION.to_le_bytes());
@@ -73,7 +76,9 @@ fn intern(name: &str) -> Result<&'static str, FrameError> {
             return Ok(known);
         }
     }
-    let mut names = NAMES.lock().map_err(|_| FrameError("name table poisoned".into()))?;
+    let mut names = NAMES
+        .lock()
+        .map_err(|_| FrameError("name table poisoned".into()))?;
     if let Some(n) = names.iter().find(|n| **n == name) {
         return Ok(n);
     }
@@ -104,8 +109,16 @@ pub fn decode(b: &[u8]) -> Result<Frame, FrameError> {
     let flags = u16::from_le_bytes([b[6], b[7]]);
     let index = u64::from(u32_at(b, 8)?);
     let n = u32_at(b, 12)? as usize;
-    let step = u64::from_le_bytes(b[16..24].try_into().map_err(|_| FrameError("step".into()))?);
-    let time = f64::from_le_bytes(b[24..32].try_into().map_err(|_| FrameError("time".into()))?);
+    let step = u64::from_le_bytes(
+        b[16..24]
+            .try_into()
+            .map_err(|_| FrameError("step".into()))?,
+    );
+    let time = f64::from_le_bytes(
+        b[24..32]
+            .try_into()
+            .map_err(|_| FrameError("time".into()))?,
+    );
     let nf = u32_at(b, 32)? as usize;
     let mut at = HEADER_LEN;
     let mut descs = Vec::with_capacity(nf.min(64));
@@ -167,7 +180,11 @@ pub struct FileStore {
 /// True for an id the service could have made (lowercase hex, 1..=64 characters): anything else
 /// never reaches the file system.
 pub fn valid_id(id: &str) -> bool {
-    !id.is_empty() && id.len() <= 64 && id.bytes().all(|c| c.is_ascii_digit() || (b'a'..=b'f').contains(&c))
+    !id.is_empty()
+        && id.len() <= 64
+        && id
+            .bytes()
+            .all(|c| c.is_ascii_digit() || (b'a'..=b'f').contains(&c))
 }
 
 fn write_atomic(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
@@ -190,7 +207,10 @@ impl FileStore {
 
     fn job_dir(&self, id: &str) -> std::io::Result<PathBuf> {
         if !valid_id(id) {
-            return Err(std::io::Error::new(std::io::ErrorKind::InvalidInput, "bad job id"));
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidInput,
+                "bad job id",
+            ));
         }
         Ok(self.root.join(id))
     }
@@ -204,7 +224,10 @@ impl FileStore {
 
     /// A stored frame.
     pub fn frame(&self, id: &str, index: u64) -> std::io::Result<Option<Vec<u8>>> {
-        let path = self.job_dir(id)?.join("frames").join(format!("{index:06}.mnf"));
+        let path = self
+            .job_dir(id)?
+            .join("frames")
+            .join(format!("{index:06}.mnf"));
         match fs::read(path) {
             Ok(b) => Ok(Some(b)),
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => Ok(None),
@@ -215,7 +238,10 @@ impl FileStore {
     /// Step, time and particle count of a stored frame, from its header only.
     pub fn frame_header(&self, id: &str, index: u64) -> std::io::Result<Option<(u64, f64, u32)>> {
         use std::io::Read;
-        let path = self.job_dir(id)?.join("frames").join(format!("{index:06}.mnf"));
+        let path = self
+            .job_dir(id)?
+            .join("frames")
+            .join(format!("{index:06}.mnf"));
         let mut f = match fs::File::open(path) {
             Ok(f) => f,
             Err(e) if e.kind() == std::io::ErrorKind::NotFound => return Ok(None),
@@ -254,7 +280,8 @@ impl FileStore {
     pub fn remove_frames_from(&self, id: &str, from: u64) -> std::io::Result<()> {
         for k in self.frame_indices(id)? {
             if k >= from {
-                let _ = fs::remove_file(self.job_dir(id)?.join("frames").join(format!("{k:06}.mnf")));
+                let _ =
+                    fs::remove_file(self.job_dir(id)?.join("frames").join(format!("{k:06}.mnf")));
             }
         }
         Ok(())
@@ -297,8 +324,16 @@ mod tests {
             time: 0.25,
             positions: vec![0.0, 1.0, 2.0, 3.0],
             fields: vec![
-                Field { name: "velocity", components: 2, values: vec![1.0, 2.0, 3.0, 4.0] },
-                Field { name: "pressure", components: 1, values: vec![5.0, 6.0] },
+                Field {
+                    name: "velocity",
+                    components: 2,
+                    values: vec![1.0, 2.0, 3.0, 4.0],
+                },
+                Field {
+                    name: "pressure",
+                    components: 1,
+                    values: vec![5.0, 6.0],
+                },
             ],
             phase: None,
         };

@@ -38,20 +38,76 @@ pub struct Route {
 
 /// Every route of the service.
 pub const ROUTES: &[Route] = &[
-    Route { method: "GET", path: "/", make: || get(index) },
-    Route { method: "GET", path: "/web/{file}", make: || get(web_file) },
-    Route { method: "GET", path: "/healthz", make: || get(healthz) },
-    Route { method: "GET", path: "/metrics", make: || get(metrics_text) },
-    Route { method: "GET", path: "/api/v1/presets", make: || get(list_presets) },
-    Route { method: "GET", path: "/api/v1/report", make: || get(report) },
-    Route { method: "POST", path: "/api/v1/jobs", make: || post(create_job) },
-    Route { method: "GET", path: "/api/v1/jobs", make: || get(list_jobs) },
-    Route { method: "GET", path: "/api/v1/jobs/{id}", make: || get(get_job) },
-    Route { method: "DELETE", path: "/api/v1/jobs/{id}", make: || delete(cancel_job) },
-    Route { method: "GET", path: "/api/v1/jobs/{id}/diagnostics", make: || get(diagnostics) },
-    Route { method: "GET", path: "/api/v1/jobs/{id}/frames", make: || get(list_frames) },
-    Route { method: "GET", path: "/api/v1/jobs/{id}/frames/{n}", make: || get(get_frame) },
-    Route { method: "GET", path: "/api/v1/jobs/{id}/stream", make: || get(stream::handler) },
+    Route {
+        method: "GET",
+        path: "/",
+        make: || get(index),
+    },
+    Route {
+        method: "GET",
+        path: "/web/{file}",
+        make: || get(web_file),
+    },
+    Route {
+        method: "GET",
+        path: "/healthz",
+        make: || get(healthz),
+    },
+    Route {
+        method: "GET",
+        path: "/metrics",
+        make: || get(metrics_text),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/presets",
+        make: || get(list_presets),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/report",
+        make: || get(report),
+    },
+    Route {
+        method: "POST",
+        path: "/api/v1/jobs",
+        make: || post(create_job),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/jobs",
+        make: || get(list_jobs),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/jobs/{id}",
+        make: || get(get_job),
+    },
+    Route {
+        method: "DELETE",
+        path: "/api/v1/jobs/{id}",
+        make: || delete(cancel_job),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/jobs/{id}/diagnostics",
+        make: || get(diagnostics),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/jobs/{id}/frames",
+        make: || get(list_frames),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/jobs/{id}/frames/{n}",
+        make: || get(get_frame),
+    },
+    Route {
+        method: "GET",
+        path: "/api/v1/jobs/{id}/stream",
+        make: || get(stream::handler),
+    },
 ];
 
 /// Time a request may take before it is answered with 503 (streams are not bound by it once
@@ -144,12 +200,22 @@ async fn index() -> Html<&'static str> {
 
 async fn web_file(path: Result<Path<String>, PathRejection>) -> Result<Response, ApiError> {
     let Path(file) = path.map_err(|_| ApiError::NotFound("no such file".into()))?;
-    let (ctype, body) = web::asset(&file).ok_or_else(|| ApiError::NotFound("no such file".into()))?;
-    Ok(([(header::CONTENT_TYPE, ctype), (header::CACHE_CONTROL, "no-cache")], body).into_response())
+    let (ctype, body) =
+        web::asset(&file).ok_or_else(|| ApiError::NotFound("no such file".into()))?;
+    Ok((
+        [
+            (header::CONTENT_TYPE, ctype),
+            (header::CACHE_CONTROL, "no-cache"),
+        ],
+        body,
+    )
+        .into_response())
 }
 
 async fn healthz(State(st): State<AppState>) -> Json<Value> {
-    Json(json!({"status": "ok", "version": env!("CARGO_PKG_VERSION"), "workers": st.config.workers}))
+    Json(
+        json!({"status": "ok", "version": env!("CARGO_PKG_VERSION"), "workers": st.config.workers}),
+    )
 }
 
 async fn metrics_text(State(st): State<AppState>) -> Result<Response, ApiError> {
@@ -163,7 +229,10 @@ async fn list_presets() -> Json<Value> {
 }
 
 async fn report(State(st): State<AppState>) -> Result<Response, ApiError> {
-    for path in [st.config.data_dir.join("report.json"), "docs/report.json".into()] {
+    for path in [
+        st.config.data_dir.join("report.json"),
+        "docs/report.json".into(),
+    ] {
         if let Ok(bytes) = tokio::fs::read(&path).await {
             return Ok(([(header::CONTENT_TYPE, "application/json")], bytes).into_response());
         }
@@ -238,12 +307,17 @@ fn scene_of(doc: Value) -> Result<(Scene, Option<String>), ApiError> {
     Ok((Scene::from_value(doc)?, None))
 }
 
-async fn create_job(State(st): State<AppState>, headers: HeaderMap, body: Body) -> Result<Response, ApiError> {
+async fn create_job(
+    State(st): State<AppState>,
+    headers: HeaderMap,
+    body: Body,
+) -> Result<Response, ApiError> {
     if !is_json(&headers) {
         return Err(ApiError::UnsupportedMediaType);
     }
     let bytes = read_body(&headers, body, st.config.max_body_bytes).await?;
-    let doc: Value = serde_json::from_slice(&bytes).map_err(|e| ApiError::BadRequest(format!("malformed JSON: {e}")))?;
+    let doc: Value = serde_json::from_slice(&bytes)
+        .map_err(|e| ApiError::BadRequest(format!("malformed JSON: {e}")))?;
     let (scene, preset) = scene_of(doc)?;
     validate_scene(&scene, &st.config.scene_limits())?;
     let text = serde_json::to_string(&scene).map_err(|e| ApiError::Internal(e.to_string()))?;
@@ -272,7 +346,12 @@ async fn create_job(State(st): State<AppState>, headers: HeaderMap, body: Body) 
     Ok(resp)
 }
 
-fn query_usize(q: &HashMap<String, String>, key: &str, default: usize, max: usize) -> Result<usize, ApiError> {
+fn query_usize(
+    q: &HashMap<String, String>,
+    key: &str,
+    default: usize,
+    max: usize,
+) -> Result<usize, ApiError> {
     match q.get(key) {
         None => Ok(default),
         Some(v) => v
@@ -284,7 +363,9 @@ fn query_usize(q: &HashMap<String, String>, key: &str, default: usize, max: usiz
 }
 
 /// Query parameters as a map; a malformed query string is a 400 with a JSON body.
-pub(crate) fn query_map(q: Result<Query<HashMap<String, String>>, axum::extract::rejection::QueryRejection>) -> Result<HashMap<String, String>, ApiError> {
+pub(crate) fn query_map(
+    q: Result<Query<HashMap<String, String>>, axum::extract::rejection::QueryRejection>,
+) -> Result<HashMap<String, String>, ApiError> {
     q.map(|Query(m)| m)
         .map_err(|e| ApiError::BadRequest(format!("query: {e}")))
 }
@@ -298,7 +379,9 @@ async fn list_jobs(
     let offset = query_usize(&q, "offset", 0, usize::MAX / 2)?;
     let (jobs, total) = st.store.list(limit, offset)?;
     let items: Vec<Value> = jobs.iter().map(|j| j.to_json(false)).collect();
-    Ok(Json(json!({"jobs": items, "total": total, "limit": limit, "offset": offset})))
+    Ok(Json(
+        json!({"jobs": items, "total": total, "limit": limit, "offset": offset}),
+    ))
 }
 
 /// The job of a path id: 404 for anything that is not an id we could have made.
@@ -306,27 +389,42 @@ pub(crate) fn job_of(st: &AppState, id: &str) -> Result<JobRecord, ApiError> {
     if !valid_id(id) {
         return Err(ApiError::NotFound("no such job".into()));
     }
-    st.store.get(id)?.ok_or_else(|| ApiError::NotFound("no such job".into()))
+    st.store
+        .get(id)?
+        .ok_or_else(|| ApiError::NotFound("no such job".into()))
 }
 
 /// The `{id}` of a path; a path that does not decode is a 404.
 pub(crate) fn path_id(p: Result<Path<String>, PathRejection>) -> Result<String, ApiError> {
-    p.map(|Path(id)| id).map_err(|_| ApiError::NotFound("no such job".into()))
+    p.map(|Path(id)| id)
+        .map_err(|_| ApiError::NotFound("no such job".into()))
 }
 
-async fn get_job(State(st): State<AppState>, p: Result<Path<String>, PathRejection>) -> Result<Response, ApiError> {
+async fn get_job(
+    State(st): State<AppState>,
+    p: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
     let id = path_id(p)?;
     let text = job_of(&st, &id)?.to_json_text(true);
     Ok(([(header::CONTENT_TYPE, "application/json")], text).into_response())
 }
 
-async fn cancel_job(State(st): State<AppState>, p: Result<Path<String>, PathRejection>) -> Result<Response, ApiError> {
+async fn cancel_job(
+    State(st): State<AppState>,
+    p: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
     let id = path_id(p)?;
     let before = job_of(&st, &id)?;
     if before.status.is_finished() {
-        return Err(ApiError::Conflict(format!("job already {}", before.status.as_str())));
+        return Err(ApiError::Conflict(format!(
+            "job already {}",
+            before.status.as_str()
+        )));
     }
-    let rec = st.store.cancel(&id)?.ok_or_else(|| ApiError::NotFound("no such job".into()))?;
+    let rec = st
+        .store
+        .cancel(&id)?
+        .ok_or_else(|| ApiError::NotFound("no such job".into()))?;
     let code = match rec.status {
         JobStatus::Running => {
             if let Some(live) = st.hub.get(&id) {
@@ -379,11 +477,16 @@ async fn diagnostics(
             }
             Ok(([(header::CONTENT_TYPE, "text/csv; charset=utf-8")], body).into_response())
         }
-        Some(other) => Err(ApiError::BadRequest(format!("format must be json or csv, got {other}"))),
+        Some(other) => Err(ApiError::BadRequest(format!(
+            "format must be json or csv, got {other}"
+        ))),
     }
 }
 
-async fn list_frames(State(st): State<AppState>, p: Result<Path<String>, PathRejection>) -> Result<Json<Value>, ApiError> {
+async fn list_frames(
+    State(st): State<AppState>,
+    p: Result<Path<String>, PathRejection>,
+) -> Result<Json<Value>, ApiError> {
     let id = path_id(p)?;
     job_of(&st, &id)?;
     let files = st.files.clone();
@@ -399,7 +502,9 @@ async fn list_frames(State(st): State<AppState>, p: Result<Path<String>, PathRej
     .await
     .map_err(|e| ApiError::Internal(e.to_string()))?
     .map_err(|e| ApiError::Internal(e.to_string()))?;
-    Ok(Json(json!({"job": id, "count": list.len(), "frames": list})))
+    Ok(Json(
+        json!({"job": id, "count": list.len(), "frames": list}),
+    ))
 }
 
 async fn get_frame(
@@ -410,7 +515,9 @@ async fn get_frame(
     let Path((id, n)) = p.map_err(|_| ApiError::NotFound("no such frame".into()))?;
     let q = query_map(q)?;
     job_of(&st, &id)?;
-    let n: u64 = n.parse().map_err(|_| ApiError::NotFound("no such frame".into()))?;
+    let n: u64 = n
+        .parse()
+        .map_err(|_| ApiError::NotFound("no such frame".into()))?;
     let files = st.files.clone();
     let fid = id.clone();
     let bytes = tokio::task::spawn_blocking(move || files.frame(&fid, n))
@@ -419,16 +526,21 @@ async fn get_frame(
         .map_err(|e| ApiError::Internal(e.to_string()))?
         .ok_or_else(|| ApiError::NotFound(format!("no stored frame {n}")))?;
     match q.get("format").map(String::as_str) {
-        None | Some("binary") => Ok(([(header::CONTENT_TYPE, "application/octet-stream")], bytes).into_response()),
+        None | Some("binary") => {
+            Ok(([(header::CONTENT_TYPE, "application/octet-stream")], bytes).into_response())
+        }
         Some("vtu") => {
             let frame = frames::decode(&bytes).map_err(|e| ApiError::Internal(e.to_string()))?;
             let disp = format!("attachment; filename=\"{id}_{n:06}.vtu\"");
-            let mut resp = ([(header::CONTENT_TYPE, "application/xml")], frame.to_vtu()).into_response();
+            let mut resp =
+                ([(header::CONTENT_TYPE, "application/xml")], frame.to_vtu()).into_response();
             if let Ok(v) = HeaderValue::from_str(&disp) {
                 resp.headers_mut().insert(header::CONTENT_DISPOSITION, v);
             }
             Ok(resp)
         }
-        Some(other) => Err(ApiError::BadRequest(format!("format must be binary or vtu, got {other}"))),
+        Some(other) => Err(ApiError::BadRequest(format!(
+            "format must be binary or vtu, got {other}"
+        ))),
     }
 }

@@ -27,6 +27,14 @@ pub enum Event {
 /// Capacity of a job's event channel; a client further behind catches up from the history.
 pub const EVENT_CAPACITY: usize = 256;
 
+/// What a new subscriber gets: the diagnostics history (index, message), the final status if
+/// the job already ended, and a receiver of the events that follow.
+pub type Subscription = (
+    Vec<(u64, Arc<str>)>,
+    Option<Arc<str>>,
+    broadcast::Receiver<Event>,
+);
+
 /// The live state of one job.
 pub struct LiveJob {
     /// Cancel requested (checked by the worker after every step).
@@ -90,10 +98,14 @@ impl LiveJob {
     }
 
     /// The history so far, the final status if there is one, and a receiver of what follows.
-    pub fn subscribe(&self) -> (Vec<(u64, Arc<str>)>, Option<Arc<str>>, broadcast::Receiver<Event>) {
+    pub fn subscribe(&self) -> Subscription {
         let h = self.history();
         let rx = self.events.subscribe();
-        let st = self.status.lock().unwrap_or_else(|e| e.into_inner()).clone();
+        let st = self
+            .status
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .clone();
         (h.clone(), st, rx)
     }
 
@@ -142,5 +154,9 @@ pub fn new_id() -> String {
     let mut h = std::collections::hash_map::RandomState::new().build_hasher();
     h.write_u64(COUNTER.fetch_add(1, Ordering::Relaxed));
     let r = h.finish() as u32;
-    format!("{:012x}{:08x}", super::store::now_ms() as u64 & 0xffff_ffff_ffff, r)
+    format!(
+        "{:012x}{:08x}",
+        super::store::now_ms() as u64 & 0xffff_ffff_ffff,
+        r
+    )
 }

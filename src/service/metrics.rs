@@ -57,14 +57,62 @@ pub fn render(m: &Metrics, counts: &[(JobStatus, u64)], workers: usize) -> Strin
         .iter()
         .find(|(k, _)| *k == JobStatus::Queued)
         .map_or(0, |(_, n)| *n);
-    gauge(&mut s, "meniscus_queue_length", "Jobs waiting for a worker.", "gauge", queued as f64);
-    gauge(&mut s, "meniscus_workers", "Worker threads.", "gauge", workers as f64);
-    gauge(&mut s, "meniscus_steps_per_second", "Engine steps per second over all workers.", "gauge", m.steps_per_second());
-    gauge(&mut s, "meniscus_steps_total", "Engine steps taken.", "counter", m.steps_total.load(Ordering::Relaxed) as f64);
-    gauge(&mut s, "meniscus_socket_clients", "WebSocket clients connected.", "gauge", m.socket_clients.load(Ordering::Relaxed) as f64);
-    gauge(&mut s, "meniscus_frames_sent_total", "Binary frames sent to socket clients.", "counter", m.frames_sent.load(Ordering::Relaxed) as f64);
-    gauge(&mut s, "meniscus_frames_dropped_total", "Frames replaced by a newer one before a slow client got them.", "counter", m.frames_dropped.load(Ordering::Relaxed) as f64);
-    gauge(&mut s, "meniscus_jobs_submitted_total", "Jobs accepted.", "counter", m.jobs_submitted.load(Ordering::Relaxed) as f64);
+    gauge(
+        &mut s,
+        "meniscus_queue_length",
+        "Jobs waiting for a worker.",
+        "gauge",
+        queued as f64,
+    );
+    gauge(
+        &mut s,
+        "meniscus_workers",
+        "Worker threads.",
+        "gauge",
+        workers as f64,
+    );
+    gauge(
+        &mut s,
+        "meniscus_steps_per_second",
+        "Engine steps per second over all workers.",
+        "gauge",
+        m.steps_per_second(),
+    );
+    gauge(
+        &mut s,
+        "meniscus_steps_total",
+        "Engine steps taken.",
+        "counter",
+        m.steps_total.load(Ordering::Relaxed) as f64,
+    );
+    gauge(
+        &mut s,
+        "meniscus_socket_clients",
+        "WebSocket clients connected.",
+        "gauge",
+        m.socket_clients.load(Ordering::Relaxed) as f64,
+    );
+    gauge(
+        &mut s,
+        "meniscus_frames_sent_total",
+        "Binary frames sent to socket clients.",
+        "counter",
+        m.frames_sent.load(Ordering::Relaxed) as f64,
+    );
+    gauge(
+        &mut s,
+        "meniscus_frames_dropped_total",
+        "Frames replaced by a newer one before a slow client got them.",
+        "counter",
+        m.frames_dropped.load(Ordering::Relaxed) as f64,
+    );
+    gauge(
+        &mut s,
+        "meniscus_jobs_submitted_total",
+        "Jobs accepted.",
+        "counter",
+        m.jobs_submitted.load(Ordering::Relaxed) as f64,
+    );
     s
 }
 

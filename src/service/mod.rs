@@ -109,7 +109,10 @@ pub async fn start(config: Config) -> Result<Server, ServiceError> {
     };
     let mut workers = Vec::with_capacity(config.workers);
     for k in 0..config.workers {
-        workers.push(worker::spawn(ctx.clone(), k).map_err(|e| ServiceError::Io("worker thread".into(), e))?);
+        workers.push(
+            worker::spawn(ctx.clone(), k)
+                .map_err(|e| ServiceError::Io("worker thread".into(), e))?,
+        );
     }
     let app = http::router(state.clone());
     let token = state.shutdown.clone();

@@ -201,12 +201,20 @@ impl JobStore for SqliteStore {
         let n = c.execute(
             "UPDATE jobs SET lease_until = ?3, progress = ?4, step = ?5 \
              WHERE id = ?1 AND worker = ?2 AND status = 'running'",
-            params![id, worker, now_ms() + lease.as_millis() as i64, progress, step as i64],
+            params![
+                id,
+                worker,
+                now_ms() + lease.as_millis() as i64,
+                progress,
+                step as i64
+            ],
         )?;
         let cancel: bool = c
-            .query_row("SELECT cancel_requested FROM jobs WHERE id = ?1", [id], |r| {
-                r.get::<_, i64>(0)
-            })
+            .query_row(
+                "SELECT cancel_requested FROM jobs WHERE id = ?1",
+                [id],
+                |r| r.get::<_, i64>(0),
+            )
             .optional()?
             .is_some_and(|v| v != 0);
         Ok(Heartbeat {
@@ -299,7 +307,9 @@ impl JobStore for SqliteStore {
 
     fn diagnostics(&self, id: &str) -> Result<Vec<DiagRow>, StoreError> {
         let c = self.conn()?;
-        let mut st = c.prepare("SELECT idx, record, columns, csv FROM diagnostics WHERE job_id = ?1 ORDER BY idx")?;
+        let mut st = c.prepare(
+            "SELECT idx, record, columns, csv FROM diagnostics WHERE job_id = ?1 ORDER BY idx",
+        )?;
         let rows = st
             .query_map([id], |r| {
                 Ok(DiagRow {
@@ -318,7 +328,9 @@ impl JobStore for SqliteStore {
         let mut st = c.prepare(&format!(
             "SELECT {COLS} FROM jobs WHERE status IN ('queued', 'running') ORDER BY seq"
         ))?;
-        let rows = st.query_map([], row_to_job)?.collect::<Result<Vec<_>, _>>()?;
+        let rows = st
+            .query_map([], row_to_job)?
+            .collect::<Result<Vec<_>, _>>()?;
         Ok(rows)
     }
 
@@ -351,18 +363,38 @@ mod tests {
         assert_eq!(s.journal_mode().expect("mode"), "wal");
         s.insert(job("a"), 2).expect("a");
         s.insert(job("b"), 2).expect("b");
-        assert!(matches!(s.insert(job("c"), 2), Err(StoreError::QueueFull(2))));
-        let a = s.claim_next("w1", Duration::from_secs(30)).expect("claim").expect("a");
-        assert_eq!((a.id.as_str(), a.status, a.attempts), ("a", JobStatus::Running, 1));
+        assert!(matches!(
+            s.insert(job("c"), 2),
+            Err(StoreError::QueueFull(2))
+        ));
+        let a = s
+            .claim_next("w1", Duration::from_secs(30))
+            .expect("claim")
+            .expect("a");
+        assert_eq!(
+            (a.id.as_str(), a.status, a.attempts),
+            ("a", JobStatus::Running, 1)
+        );
         // An expired lease is claimed again by another worker; the first one loses it.
-        let b = s.claim_next("w2", Duration::from_millis(0)).expect("claim").expect("b");
+        let b = s
+            .claim_next("w2", Duration::from_millis(0))
+            .expect("claim")
+            .expect("b");
         assert_eq!(b.id, "b");
         std::thread::sleep(Duration::from_millis(5));
-        let b2 = s.claim_next("w3", Duration::from_secs(30)).expect("claim").expect("b again");
+        let b2 = s
+            .claim_next("w3", Duration::from_secs(30))
+            .expect("claim")
+            .expect("b again");
         assert_eq!((b2.id.as_str(), b2.attempts), ("b", 2));
-        let hb = s.heartbeat("b", "w2", Duration::from_secs(30), 0.5, 3).expect("hb");
+        let hb = s
+            .heartbeat("b", "w2", Duration::from_secs(30), 0.5, 3)
+            .expect("hb");
         assert!(!hb.held);
-        assert!(s.claim_next("w4", Duration::from_secs(30)).expect("claim").is_none());
+        assert!(s
+            .claim_next("w4", Duration::from_secs(30))
+            .expect("claim")
+            .is_none());
         let fin = Finish {
             status: JobStatus::Completed,
             summary: Some("{}".into()),

@@ -111,7 +111,14 @@ async fn session(st: AppState, id: String, socket: WebSocket, fps: f64, replay: 
         }
     };
     if result.is_ok() {
-        let _ = send(&mut tx, Message::Close(Some(CloseFrame { code: 1000, reason: "done".into() }))).await;
+        let _ = send(
+            &mut tx,
+            Message::Close(Some(CloseFrame {
+                code: 1000,
+                reason: "done".into(),
+            })),
+        )
+        .await;
     }
     reader.abort();
 }
@@ -241,10 +248,10 @@ async fn stored_session(
     let Ok(Some(rec)) = st.store.get(id) else {
         return Ok(());
     };
-    let meta = rec
-        .meta
-        .clone()
-        .unwrap_or_else(|| json!({"type": "meta", "job": id, "particles": null, "fields": [], "phase": false}).to_string());
+    let meta = rec.meta.clone().unwrap_or_else(|| {
+        json!({"type": "meta", "job": id, "particles": null, "fields": [], "phase": false})
+            .to_string()
+    });
     text(tx, &meta).await?;
     for row in st.store.diagnostics(id).unwrap_or_default() {
         text(tx, &diagnostics_message(row.index, &row.record)).await?;

@@ -144,7 +144,11 @@ fn worker_loop(ctx: WorkerCtx, wid: String) {
 /// The `{"type": "diagnostics", "index": K, ...record}` message, keys in the engine's order.
 pub fn diagnostics_message(index: u64, record_json: &str) -> String {
     let rest = record_json.trim_start().strip_prefix('{').unwrap_or("}");
-    let sep = if rest.trim_start().starts_with('}') { "" } else { "," };
+    let sep = if rest.trim_start().starts_with('}') {
+        ""
+    } else {
+        ","
+    };
     format!("{{\"type\":\"diagnostics\",\"index\":{index}{sep}{rest}")
 }
 
@@ -246,7 +250,8 @@ impl Observer for JobObserver<'_> {
             .publish_diagnostics(index, diagnostics_message(index, &row.record).into());
         let frame = Frame::of(sim, index);
         let bytes = Bytes::from(frames::encode(&frame));
-        if self.store_frames && index % self.stride == 0 && self.stored < self.ctx.config.max_frames {
+        if self.store_frames && index % self.stride == 0 && self.stored < self.ctx.config.max_frames
+        {
             self.ctx
                 .files
                 .put_frame(self.id, index, &bytes)
@@ -267,11 +272,14 @@ impl Observer for JobObserver<'_> {
         }
         let now = Instant::now();
         // Live frames between outputs, at most stream_fps per second (not stored).
-        if now.duration_since(self.last_live_frame).as_secs_f64() >= 1.0 / self.ctx.config.stream_fps
+        if now.duration_since(self.last_live_frame).as_secs_f64()
+            >= 1.0 / self.ctx.config.stream_fps
             && self.live.frame.receiver_count() > 0
         {
             let f = Frame::of(sim, self.last_output);
-            self.live.frame.send_replace(Some(Bytes::from(frames::encode(&f))));
+            self.live
+                .frame
+                .send_replace(Some(Bytes::from(frames::encode(&f))));
             self.last_live_frame = now;
         }
         if now.duration_since(self.last_heartbeat) >= Duration::from_millis(500) {
@@ -374,7 +382,15 @@ fn run_job(ctx: &WorkerCtx, wid: &str, job: JobRecord) {
     }
     let scene = match Scene::from_json(&job.scene) {
         Ok(s) => s,
-        Err(e) => return fail(ctx, wid, &job, JobStatus::Failed, format!("stored scene: {e}")),
+        Err(e) => {
+            return fail(
+                ctx,
+                wid,
+                &job,
+                JobStatus::Failed,
+                format!("stored scene: {e}"),
+            )
+        }
     };
     // Resume from the checkpoint when there is one.
     let mut resumed = None;
@@ -408,7 +424,10 @@ fn run_job(ctx: &WorkerCtx, wid: &str, job: JobRecord) {
                 wid,
                 &job,
                 JobStatus::Failed,
-                format!("engine panicked while building the simulation: {}", panic_text(&*p)),
+                format!(
+                    "engine panicked while building the simulation: {}",
+                    panic_text(&*p)
+                ),
             )
         }
     };
@@ -509,7 +528,10 @@ mod tests {
     #[test]
     fn diagnostics_message_keeps_the_record() {
         let m = diagnostics_message(3, "{\"time\":0.5,\"step\":2}");
-        assert_eq!(m, "{\"type\":\"diagnostics\",\"index\":3,\"time\":0.5,\"step\":2}");
+        assert_eq!(
+            m,
+            "{\"type\":\"diagnostics\",\"index\":3,\"time\":0.5,\"step\":2}"
+        );
         let v: Value = serde_json::from_str(&diagnostics_message(0, "{}")).expect("json");
         assert_eq!(v["index"], 0);
     }

@@ -21,7 +21,10 @@ impl Observer for Null {
 
 /// The summary `meniscus run` would write for a preset, computed here with the engine directly.
 pub fn direct_summary(scene: &Scene) -> Summary {
-    let pool = rayon::ThreadPoolBuilder::new().num_threads(1).build().expect("pool");
+    let pool = rayon::ThreadPoolBuilder::new()
+        .num_threads(1)
+        .build()
+        .expect("pool");
     pool.install(|| {
         let mut sim = Simulation::new(scene).expect("simulation");
         run(&mut sim, &mut Null)
@@ -39,7 +42,19 @@ pub fn preset_scene(v: &Value) -> Scene {
 /// Compare the deterministic parts of two summaries (not the wall-clock ones).
 pub fn assert_same_run(served: &Value, direct: &Summary) {
     let d = serde_json::to_value(direct).expect("summary json");
-    for key in ["name", "status", "steps", "time", "particles", "wall_particles", "stages", "pressure_scheme", "final", "analytic", "errors"] {
+    for key in [
+        "name",
+        "status",
+        "steps",
+        "time",
+        "particles",
+        "wall_particles",
+        "stages",
+        "pressure_scheme",
+        "final",
+        "analytic",
+        "errors",
+    ] {
         assert_eq!(served[key], d[key], "summary field {key} differs");
     }
     assert!(served["wall_seconds"].as_f64().is_some());
@@ -70,19 +85,32 @@ async fn submit_poll_and_read_everything() {
     let recs = d.json();
     let recs = recs.as_array().expect("array");
     assert_eq!(recs.len(), 11);
-    let times: Vec<f64> = recs.iter().map(|r| r["time"].as_f64().expect("time")).collect();
+    let times: Vec<f64> = recs
+        .iter()
+        .map(|r| r["time"].as_f64().expect("time"))
+        .collect();
     assert!(times.windows(2).all(|w| w[1] > w[0]), "{times:?}");
     assert_eq!(recs[10], job["summary"]["final"]);
-    let csv = s.get(&format!("/api/v1/jobs/{id}/diagnostics?format=csv")).await;
+    let csv = s
+        .get(&format!("/api/v1/jobs/{id}/diagnostics?format=csv"))
+        .await;
     assert_eq!(csv.status, 200);
-    assert!(csv.header("content-type").unwrap_or("").starts_with("text/csv"));
+    assert!(csv
+        .header("content-type")
+        .unwrap_or("")
+        .starts_with("text/csv"));
     let text = csv.text();
     let lines: Vec<&str> = text.lines().collect();
     assert_eq!(lines.len(), 12);
     assert!(lines[0].starts_with("time,step,dt"), "{}", lines[0]);
     let cols = lines[0].split(',').count();
     assert!(lines[1..].iter().all(|l| l.split(',').count() == cols));
-    assert_eq!(s.get(&format!("/api/v1/jobs/{id}/diagnostics?format=xml")).await.status, 400);
+    assert_eq!(
+        s.get(&format!("/api/v1/jobs/{id}/diagnostics?format=xml"))
+            .await
+            .status,
+        400
+    );
 
     // Frames: listed, binary as on the socket, VTU for ParaView.
     let fl = s.get(&format!("/api/v1/jobs/{id}/frames")).await.json();
@@ -97,7 +125,10 @@ async fn submit_poll_and_read_everything() {
     assert_eq!(frame.len() as u64, n_particles);
     assert_eq!(frame.step, 10);
     assert!(frame.phase.is_none(), "one phase: no phase array");
-    assert_eq!(frame.fields.iter().map(|f| f.name).collect::<Vec<_>>(), ["velocity", "pressure"]);
+    assert_eq!(
+        frame.fields.iter().map(|f| f.name).collect::<Vec<_>>(),
+        ["velocity", "pressure"]
+    );
     assert!((frame.time - job["summary"]["time"].as_f64().expect("t")).abs() < 1e-12);
     // Pressure grows with depth in a hydrostatic tank: the frame carries real data.
     let p = &frame.fields[1].values;
@@ -110,18 +141,33 @@ async fn submit_poll_and_read_everything() {
             bottom = i;
         }
     }
-    assert!(p[bottom] > p[top] + 1000.0, "p bottom {} top {}", p[bottom], p[top]);
-    let vtu = s.get(&format!("/api/v1/jobs/{id}/frames/10?format=vtu")).await;
+    assert!(
+        p[bottom] > p[top] + 1000.0,
+        "p bottom {} top {}",
+        p[bottom],
+        p[top]
+    );
+    let vtu = s
+        .get(&format!("/api/v1/jobs/{id}/frames/10?format=vtu"))
+        .await;
     assert_eq!(vtu.status, 200);
     let t = vtu.text();
     assert!(t.contains("<VTKFile type=\"UnstructuredGrid\""));
     assert!(t.contains(&format!("NumberOfPoints=\"{n_particles}\"")));
     assert!(t.contains("Name=\"pressure\""));
-    assert_eq!(s.get(&format!("/api/v1/jobs/{id}/frames/99")).await.status, 404);
-    assert_eq!(s.get(&format!("/api/v1/jobs/{id}/frames/x")).await.status, 404);
+    assert_eq!(
+        s.get(&format!("/api/v1/jobs/{id}/frames/99")).await.status,
+        404
+    );
+    assert_eq!(
+        s.get(&format!("/api/v1/jobs/{id}/frames/x")).await.status,
+        404
+    );
 
     // Deleting a finished job is a conflict.
-    let del = s.req("DELETE", &format!("/api/v1/jobs/{id}"), &[], b"").await;
+    let del = s
+        .req("DELETE", &format!("/api/v1/jobs/{id}"), &[], b"")
+        .await;
     assert_eq!(del.status, 409);
     s.server.shutdown().await;
 }
@@ -145,7 +191,9 @@ async fn bad_requests_answer_with_json_errors() {
     assert_eq!(r.status, 400, "{}", r.text());
     r.error();
     // 415 wrong content type.
-    let r = s.req("POST", jobs, &[("content-type", "text/plain")], b"{}").await;
+    let r = s
+        .req("POST", jobs, &[("content-type", "text/plain")], b"{}")
+        .await;
     assert_eq!(r.status, 415);
     r.error();
     let r = s.req("POST", jobs, &[], b"{}").await;
@@ -155,7 +203,10 @@ async fn bad_requests_answer_with_json_errors() {
     let r = s.req("POST", jobs, &ct, big.as_bytes()).await;
     assert_eq!(r.status, 413);
     assert!(r.error().contains("4096"));
-    let chunked_head = [("content-type", "application/json"), ("transfer-encoding", "chunked")];
+    let chunked_head = [
+        ("content-type", "application/json"),
+        ("transfer-encoding", "chunked"),
+    ];
     let mut body = format!("{:x}\r\n{big}\r\n0\r\n\r\n", big.len()).into_bytes();
     let r = s.req("POST", jobs, &chunked_head, &body).await;
     assert_eq!(r.status, 413, "{}", r.text());
@@ -171,18 +222,30 @@ async fn bad_requests_answer_with_json_errors() {
     let r = s.post_json(jobs, &scene).await;
     assert_eq!(r.status, 422);
     assert_eq!(r.json()["field"], "phases[0].density");
-    let r = s.post_json(jobs, &json!({"preset": "hydrostatic", "params": {"bogus": 1}})).await;
+    let r = s
+        .post_json(
+            jobs,
+            &json!({"preset": "hydrostatic", "params": {"bogus": 1}}),
+        )
+        .await;
     assert_eq!(r.status, 422);
     assert_eq!(r.json()["field"], "params.bogus");
     let r = s.post_json(jobs, &json!({"preset": "no-such"})).await;
     assert_eq!(r.status, 422);
     assert_eq!(r.json()["field"], "preset");
-    let r = s.post_json(jobs, &json!({"preset": "hydrostatic", "extra": 1})).await;
+    let r = s
+        .post_json(jobs, &json!({"preset": "hydrostatic", "extra": 1}))
+        .await;
     assert_eq!(r.status, 422);
     let r = s.post_json(jobs, &json!([1, 2])).await;
     assert_eq!(r.status, 422);
     // 422 over the particle limit of this server (resolution 100: about 10^4 particles).
-    let r = s.post_json(jobs, &json!({"preset": "hydrostatic", "params": {"resolution": 100}})).await;
+    let r = s
+        .post_json(
+            jobs,
+            &json!({"preset": "hydrostatic", "params": {"resolution": 100}}),
+        )
+        .await;
     assert_eq!(r.status, 422, "{}", r.text());
     r.error();
     // 404: unknown ids and ids that try to leave the data directory.
@@ -223,20 +286,53 @@ async fn bad_requests_answer_with_json_errors() {
 async fn token_is_required_when_configured() {
     let s = TestServer::start_with(|c| c.token = Some("s3cret".into())).await;
     let body = serde_json::to_vec(&tiny()).expect("json");
-    let r = s.req("POST", "/api/v1/jobs", &[("content-type", "application/json")], &body).await;
+    let r = s
+        .req(
+            "POST",
+            "/api/v1/jobs",
+            &[("content-type", "application/json")],
+            &body,
+        )
+        .await;
     assert_eq!(r.status, 401);
     assert_eq!(r.header("www-authenticate"), Some("Bearer"));
     r.error();
     let r = s
-        .req("POST", "/api/v1/jobs", &[("content-type", "application/json"), ("authorization", "Bearer wrong")], &body)
+        .req(
+            "POST",
+            "/api/v1/jobs",
+            &[
+                ("content-type", "application/json"),
+                ("authorization", "Bearer wrong"),
+            ],
+            &body,
+        )
         .await;
     assert_eq!(r.status, 401);
     let r = s
-        .req("POST", "/api/v1/jobs", &[("content-type", "application/json"), ("authorization", "Bearer s3cret")], &body)
+        .req(
+            "POST",
+            "/api/v1/jobs",
+            &[
+                ("content-type", "application/json"),
+                ("authorization", "Bearer s3cret"),
+            ],
+            &body,
+        )
         .await;
     assert_eq!(r.status, 201, "{}", r.text());
     assert_eq!(s.get("/api/v1/jobs").await.status, 401);
-    assert_eq!(s.req("GET", "/api/v1/jobs", &[("authorization", "Bearer s3cret")], b"").await.status, 200);
+    assert_eq!(
+        s.req(
+            "GET",
+            "/api/v1/jobs",
+            &[("authorization", "Bearer s3cret")],
+            b""
+        )
+        .await
+        .status,
+        200
+    );
     // Health, metrics and the page stay open.
     assert_eq!(s.get("/healthz").await.status, 200);
     assert_eq!(s.get("/metrics").await.status, 200);
@@ -248,8 +344,10 @@ async fn token_is_required_when_configured() {
 async fn queue_limit_cancel_and_pagination() {
     let s = TestServer::start_with(|c| c.max_queued = 2).await;
     let running = s.submit(long(5.0)).await;
-    s.wait_for(&running, Duration::from_secs(20), |j| j["status"] == "running" && j["step"].as_u64() > Some(0))
-        .await;
+    s.wait_for(&running, Duration::from_secs(20), |j| {
+        j["status"] == "running" && j["step"].as_u64() > Some(0)
+    })
+    .await;
     let q1 = s.submit(tiny()).await;
     let q2 = s.submit(tiny()).await;
     // 429 with Retry-After once two are queued.
@@ -260,17 +358,26 @@ async fn queue_limit_cancel_and_pagination() {
     // Newest first, paginated.
     let page = s.get("/api/v1/jobs?limit=2&offset=0").await.json();
     assert_eq!(page["total"], 3);
-    let ids: Vec<&str> = page["jobs"].as_array().expect("jobs").iter().map(|j| j["id"].as_str().expect("id")).collect();
+    let ids: Vec<&str> = page["jobs"]
+        .as_array()
+        .expect("jobs")
+        .iter()
+        .map(|j| j["id"].as_str().expect("id"))
+        .collect();
     assert_eq!(ids, [q2.as_str(), q1.as_str()]);
     let page2 = s.get("/api/v1/jobs?limit=2&offset=2").await.json();
     assert_eq!(page2["jobs"][0]["id"], running.as_str());
     assert_eq!(page2["jobs"].as_array().map(Vec::len), Some(1));
     // Cancel a queued job: at once.
-    let r = s.req("DELETE", &format!("/api/v1/jobs/{q1}"), &[], b"").await;
+    let r = s
+        .req("DELETE", &format!("/api/v1/jobs/{q1}"), &[], b"")
+        .await;
     assert_eq!(r.status, 200, "{}", r.text());
     assert_eq!(r.json()["status"], "cancelled");
     // Cancel the running job: it stops within a step, well before its 500 steps.
-    let r = s.req("DELETE", &format!("/api/v1/jobs/{running}"), &[], b"").await;
+    let r = s
+        .req("DELETE", &format!("/api/v1/jobs/{running}"), &[], b"")
+        .await;
     assert_eq!(r.status, 202, "{}", r.text());
     let t_cancel = std::time::Instant::now();
     let j = s.wait_finished(&running, Duration::from_secs(20)).await;
@@ -278,7 +385,11 @@ async fn queue_limit_cancel_and_pagination() {
     assert_eq!(j["summary"]["status"], "cancelled");
     let steps = j["summary"]["steps"].as_u64().expect("steps");
     assert!(steps < 500, "stopped at {steps}");
-    assert!(t_cancel.elapsed() < Duration::from_secs(2), "cancel took {:?}", t_cancel.elapsed());
+    assert!(
+        t_cancel.elapsed() < Duration::from_secs(2),
+        "cancel took {:?}",
+        t_cancel.elapsed()
+    );
     // The other queued job still runs to completion.
     let j2 = s.wait_finished(&q2, Duration::from_secs(20)).await;
     assert_eq!(j2["status"], "completed");
@@ -287,7 +398,12 @@ async fn queue_limit_cancel_and_pagination() {
     assert_eq!(q1j["started_at"], Value::Null);
     // Metrics reflect the jobs.
     let m = s.get("/metrics").await.text();
-    for line in ["meniscus_jobs{status=\"cancelled\"} 2", "meniscus_jobs{status=\"completed\"} 1", "meniscus_queue_length 0", "meniscus_jobs_submitted_total 3"] {
+    for line in [
+        "meniscus_jobs{status=\"cancelled\"} 2",
+        "meniscus_jobs{status=\"completed\"} 1",
+        "meniscus_queue_length 0",
+        "meniscus_jobs_submitted_total 3",
+    ] {
         assert!(m.lines().any(|l| l == line), "{line} not in\n{m}");
     }
     let steps_total: f64 = m
@@ -307,8 +423,16 @@ async fn presets_health_report_and_page() {
     let s = TestServer::start().await;
     let p = s.get("/api/v1/presets").await.json();
     let list = p["presets"].as_array().expect("presets");
-    let hydro = list.iter().find(|x| x["name"] == "hydrostatic").expect("hydrostatic");
-    let res = hydro["params"].as_array().expect("params").iter().find(|q| q["name"] == "resolution").expect("resolution");
+    let hydro = list
+        .iter()
+        .find(|x| x["name"] == "hydrostatic")
+        .expect("hydrostatic");
+    let res = hydro["params"]
+        .as_array()
+        .expect("params")
+        .iter()
+        .find(|q| q["name"] == "resolution")
+        .expect("resolution");
     assert_eq!(res["default"], 20.0);
     assert_eq!(res["min"], 8.0);
     assert_eq!(list.len(), presets::list().len());

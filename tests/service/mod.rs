@@ -49,7 +49,13 @@ impl TestServer {
         self.server.addr
     }
 
-    pub async fn req(&self, method: &str, path: &str, headers: &[(&str, &str)], body: &[u8]) -> Resp {
+    pub async fn req(
+        &self,
+        method: &str,
+        path: &str,
+        headers: &[(&str, &str)],
+        body: &[u8],
+    ) -> Resp {
         request(self.addr(), method, path, headers, body).await
     }
 
@@ -59,7 +65,8 @@ impl TestServer {
 
     pub async fn post_json(&self, path: &str, body: &Value) -> Resp {
         let b = serde_json::to_vec(body).expect("json");
-        self.req("POST", path, &[("content-type", "application/json")], &b).await
+        self.req("POST", path, &[("content-type", "application/json")], &b)
+            .await
     }
 
     /// Submit and return the id (asserting 201).
@@ -99,7 +106,10 @@ impl TestServer {
             if f(&j) {
                 return j;
             }
-            assert!(t0.elapsed() < limit, "condition on job {id} not met after {limit:?}: {j}");
+            assert!(
+                t0.elapsed() < limit,
+                "condition on job {id} not met after {limit:?}: {j}"
+            );
             tokio::time::sleep(Duration::from_millis(10)).await;
         }
     }
@@ -133,20 +143,32 @@ impl Resp {
         String::from_utf8_lossy(&self.body).into_owned()
     }
     pub fn json(&self) -> Value {
-        serde_json::from_slice(&self.body).unwrap_or_else(|e| panic!("not JSON ({e}): {}", self.text()))
+        serde_json::from_slice(&self.body)
+            .unwrap_or_else(|e| panic!("not JSON ({e}): {}", self.text()))
     }
     /// A JSON error body with an `error` string.
     pub fn error(&self) -> String {
         let v = self.json();
-        v["error"].as_str().unwrap_or_else(|| panic!("no error field: {v}")).to_string()
+        v["error"]
+            .as_str()
+            .unwrap_or_else(|| panic!("no error field: {v}"))
+            .to_string()
     }
 }
 
 /// One HTTP/1.1 request over a fresh connection (`Connection: close`).
-pub async fn request(addr: std::net::SocketAddr, method: &str, path: &str, headers: &[(&str, &str)], body: &[u8]) -> Resp {
+pub async fn request(
+    addr: std::net::SocketAddr,
+    method: &str,
+    path: &str,
+    headers: &[(&str, &str)],
+    body: &[u8],
+) -> Resp {
     let mut s = TcpStream::connect(addr).await.expect("connect");
     let mut head = format!("{method} {path} HTTP/1.1\r\nHost: {addr}\r\nConnection: close\r\n");
-    let has_len = headers.iter().any(|(k, _)| k.eq_ignore_ascii_case("content-length"));
+    let has_len = headers
+        .iter()
+        .any(|(k, _)| k.eq_ignore_ascii_case("content-length"));
     for (k, v) in headers {
         head.push_str(&format!("{k}: {v}\r\n"));
     }
@@ -172,7 +194,11 @@ fn parse_response(raw: &[u8]) -> Resp {
     let head = String::from_utf8_lossy(&raw[..end]).into_owned();
     let mut lines = head.split("\r\n");
     let status_line = lines.next().expect("status line");
-    let status: u16 = status_line.split(' ').nth(1).and_then(|s| s.parse().ok()).expect("status code");
+    let status: u16 = status_line
+        .split(' ')
+        .nth(1)
+        .and_then(|s| s.parse().ok())
+        .expect("status code");
     let headers: Vec<(String, String)> = lines
         .filter_map(|l| l.split_once(':'))
         .map(|(k, v)| (k.trim().to_string(), v.trim().to_string()))
@@ -184,9 +210,9 @@ fn parse_response(raw: &[u8]) -> Resp {
     if chunked {
         let mut out = Vec::new();
         let mut rest = &body[..];
-        loop {
-            let Some(p) = rest.windows(2).position(|w| w == b"\r\n") else { break };
-            let n = usize::from_str_radix(String::from_utf8_lossy(&rest[..p]).trim(), 16).unwrap_or(0);
+        while let Some(p) = rest.windows(2).position(|w| w == b"\r\n") {
+            let n =
+                usize::from_str_radix(String::from_utf8_lossy(&rest[..p]).trim(), 16).unwrap_or(0);
             if n == 0 {
                 break;
             }
@@ -195,5 +221,9 @@ fn parse_response(raw: &[u8]) -> Resp {
         }
         body = out;
     }
-    Resp { status, headers, body }
+    Resp {
+        status,
+        headers,
+        body,
+    }
 }

@@ -10,11 +10,14 @@ use tokio_tungstenite::tungstenite::Message;
 
 use super::{long, tiny, TestServer};
 
-type Ws = tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
+type Ws =
+    tokio_tungstenite::WebSocketStream<tokio_tungstenite::MaybeTlsStream<tokio::net::TcpStream>>;
 
 async fn connect(s: &TestServer, id: &str, query: &str) -> Ws {
     let url = format!("ws://{}/api/v1/jobs/{id}/stream{query}", s.addr());
-    let (ws, resp) = tokio_tungstenite::connect_async(url).await.expect("websocket connects");
+    let (ws, resp) = tokio_tungstenite::connect_async(url)
+        .await
+        .expect("websocket connects");
     assert_eq!(resp.status(), 101);
     ws
 }
@@ -62,7 +65,8 @@ async fn collect(ws: &mut Ws) -> Got {
             Message::Binary(b) => {
                 g.order.push('f');
                 g.frame_bytes.push(b.len());
-                g.frames.push(frames::decode(&b).expect("binary frames decode"));
+                g.frames
+                    .push(frames::decode(&b).expect("binary frames decode"));
             }
             Message::Ping(_) | Message::Pong(_) => {}
             Message::Close(c) => panic!("closed before the status message: {c:?}"),
@@ -72,7 +76,10 @@ async fn collect(ws: &mut Ws) -> Got {
 }
 
 fn indices(g: &Got) -> Vec<u64> {
-    g.diagnostics.iter().map(|d| d["index"].as_u64().expect("index")).collect()
+    g.diagnostics
+        .iter()
+        .map(|d| d["index"].as_u64().expect("index"))
+        .collect()
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
@@ -87,7 +94,10 @@ async fn live_stream_of_a_one_phase_job() {
     let n = m["particles"].as_u64().expect("particles");
     assert_eq!(n, 16 * 16);
     assert_eq!(m["phase"], false);
-    assert_eq!(m["fields"], json!([{"name": "velocity", "components": 2}, {"name": "pressure", "components": 1}]));
+    assert_eq!(
+        m["fields"],
+        json!([{"name": "velocity", "components": 2}, {"name": "pressure", "components": 1}])
+    );
     assert_eq!(m["walls"], json!([]), "a periodic box has no walls");
     assert_eq!(m["domain"]["periodic"], json!([true, true]));
     // Every output record, once, in order; then the status.
@@ -96,32 +106,52 @@ async fn live_stream_of_a_one_phase_job() {
     assert_eq!(g.status["status"], "completed");
     assert_eq!(g.status["summary"]["steps"], 100);
     let d = &g.diagnostics[5];
-    for k in ["time", "step", "dt", "max_speed", "kinetic_energy", "pressure_iterations"] {
+    for k in [
+        "time",
+        "step",
+        "dt",
+        "max_speed",
+        "kinetic_energy",
+        "pressure_iterations",
+    ] {
         assert!(d[k].is_number(), "diagnostics field {k}: {d}");
     }
     // Binary frames: header counts match, no phase array, speeds decay.
     assert!(!g.frames.is_empty());
     let expected = frames::HEADER_LEN + 2 * frames::FIELD_DESC_LEN + 4 * 5 * n as usize;
-    assert!(g.frame_bytes.iter().all(|b| *b == expected), "{:?} vs {expected}", g.frame_bytes);
+    assert!(
+        g.frame_bytes.iter().all(|b| *b == expected),
+        "{:?} vs {expected}",
+        g.frame_bytes
+    );
     for f in &g.frames {
         assert_eq!(f.len() as u64, n);
         assert!(f.phase.is_none());
         assert!(f.positions.iter().all(|x| (0.0..=1.0).contains(x)));
     }
     let vmax = |f: &meniscus::engine::frame::Frame| {
-        f.fields[0].values.chunks(2).map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt()).fold(0.0f32, f32::max)
+        f.fields[0]
+            .values
+            .chunks(2)
+            .map(|v| (v[0] * v[0] + v[1] * v[1]).sqrt())
+            .fold(0.0f32, f32::max)
     };
     let (first, last) = (g.frames.first().expect("f"), g.frames.last().expect("f"));
     assert!(last.time > first.time || g.frames.len() == 1);
     assert!(vmax(first) > 0.5 && vmax(last) <= vmax(first));
-    assert!((last.time - g.status["summary"]["time"].as_f64().expect("t")).abs() < 1e-9, "the final frame comes before the status");
+    assert!(
+        (last.time - g.status["summary"]["time"].as_f64().expect("t")).abs() < 1e-9,
+        "the final frame comes before the status"
+    );
     s.server.shutdown().await;
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_phases_and_walls_are_in_meta_and_frames() {
     let s = TestServer::start().await;
-    let id = s.submit(json!({"preset": "stratified", "params": {"resolution": 10, "end": 0.05}})).await;
+    let id = s
+        .submit(json!({"preset": "stratified", "params": {"resolution": 10, "end": 0.05}}))
+        .await;
     let mut ws = connect(&s, &id, "").await;
     let g = collect(&mut ws).await;
     assert_eq!(g.meta["phase"], true);
@@ -132,12 +162,12 @@ async fn two_phases_and_walls_are_in_meta_and_frames() {
     let ph = f.phase.as_ref().expect("phase array in a two-phase frame");
     assert_eq!(ph.len(), f.len());
     // Heavy (1) below, light (0) above.
-    for i in 0..f.len() {
-        let y = f.positions[2 * i + 1];
+    for (xy, p) in f.positions.chunks(2).zip(ph) {
+        let y = xy[1];
         if y < 0.4 {
-            assert_eq!(ph[i], 1, "particle at y = {y}");
+            assert_eq!(*p, 1, "particle at y = {y}");
         } else if y > 0.6 {
-            assert_eq!(ph[i], 0, "particle at y = {y}");
+            assert_eq!(*p, 0, "particle at y = {y}");
         }
     }
     s.server.shutdown().await;
@@ -150,15 +180,29 @@ async fn late_and_slow_clients_get_every_record() {
     // A client that reads nothing until the job is over.
     let mut slow = connect(&s, &id, "").await;
     // A client joining half way.
-    s.wait_for(&id, Duration::from_secs(20), |j| j["progress"].as_f64() > Some(0.3)).await;
+    s.wait_for(&id, Duration::from_secs(20), |j| {
+        j["progress"].as_f64() > Some(0.3)
+    })
+    .await;
     let mut late = connect(&s, &id, "").await;
     let gl = collect(&mut late).await;
-    assert_eq!(indices(&gl), (0..=10).collect::<Vec<u64>>(), "the late client gets the whole history");
-    assert_eq!(gl.order[1], 'f', "the late client gets the latest frame right after meta");
+    assert_eq!(
+        indices(&gl),
+        (0..=10).collect::<Vec<u64>>(),
+        "the late client gets the whole history"
+    );
+    assert_eq!(
+        gl.order[1], 'f',
+        "the late client gets the latest frame right after meta"
+    );
     assert!(gl.frames[0].time > 0.0);
     s.wait_finished(&id, Duration::from_secs(20)).await;
     let gs = collect(&mut slow).await;
-    assert_eq!(indices(&gs), (0..=10).collect::<Vec<u64>>(), "diagnostics are never dropped");
+    assert_eq!(
+        indices(&gs),
+        (0..=10).collect::<Vec<u64>>(),
+        "diagnostics are never dropped"
+    );
     assert_eq!(gs.status["status"], "completed");
     // 5 frames per second at most: a 1-2 s run cannot send 200 steps' worth.
     assert!(gs.frames.len() < 40, "{} frames", gs.frames.len());
@@ -174,14 +218,19 @@ async fn finished_jobs_replay_from_stored_frames() {
     let g = collect(&mut ws).await;
     assert_eq!(g.meta["particles"], 81);
     assert_eq!(indices(&g), (0..=10).collect::<Vec<u64>>());
-    assert_eq!(g.frames.iter().map(|f| f.index).collect::<Vec<_>>(), (0..=10).collect::<Vec<u64>>());
+    assert_eq!(
+        g.frames.iter().map(|f| f.index).collect::<Vec<_>>(),
+        (0..=10).collect::<Vec<u64>>()
+    );
     assert_eq!(g.status["status"], "completed");
     let mut ws = connect(&s, &id, "?frames=false").await;
     let g = collect(&mut ws).await;
     assert!(g.frames.is_empty());
     // A stream of an unknown job is refused before the upgrade.
     let url = format!("ws://{}/api/v1/jobs/0000000000000000dead/stream", s.addr());
-    let err = tokio_tungstenite::connect_async(url).await.expect_err("404");
+    let err = tokio_tungstenite::connect_async(url)
+        .await
+        .expect_err("404");
     match err {
         tokio_tungstenite::tungstenite::Error::Http(r) => assert_eq!(r.status(), 404),
         other => panic!("{other}"),
@@ -195,7 +244,12 @@ async fn frames_stored_per_job_are_limited() {
     let id = s.submit(tiny()).await;
     s.wait_finished(&id, Duration::from_secs(20)).await;
     let fl = s.get(&format!("/api/v1/jobs/{id}/frames")).await.json();
-    let idx: Vec<u64> = fl["frames"].as_array().expect("frames").iter().map(|f| f["index"].as_u64().expect("i")).collect();
+    let idx: Vec<u64> = fl["frames"]
+        .as_array()
+        .expect("frames")
+        .iter()
+        .map(|f| f["index"].as_u64().expect("i"))
+        .collect();
     // 11 outputs, at most 4 stored: every third one.
     assert_eq!(idx, [0, 3, 6, 9]);
     s.server.shutdown().await;
