@@ -248,6 +248,15 @@ async fn bad_requests_answer_with_json_errors() {
         .await;
     assert_eq!(r.status, 422, "{}", r.text());
     r.error();
+    // 422 over the output limit (names the field).
+    let r = s
+        .post_json(
+            jobs,
+            &json!({"preset": "hydrostatic", "params": {"output.interval": 1e-7}}),
+        )
+        .await;
+    assert_eq!(r.status, 422, "{}", r.text());
+    assert_eq!(r.json()["field"], "output.interval");
     // 404: unknown ids and ids that try to leave the data directory.
     for path in [
         "/api/v1/jobs/0123456789abcdef0123",
@@ -452,5 +461,39 @@ async fn presets_health_report_and_page() {
     assert_eq!(js.status, 200);
     assert!(js.body.len() > 40_000);
     assert_eq!(s.get("/web/..%2Fmeniscus.sqlite").await.status, 404);
+    s.server.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn two_workers_run_two_jobs_at_once() {
+    let s = TestServer::start_with(|c| c.workers = 2).await;
+    let a = s.submit(long(2.0)).await;
+    let b = s.submit(long(2.0)).await;
+    let t0 = std::time::Instant::now();
+    loop {
+        let (ja, jb) = (s.job(&a).await, s.job(&b).await);
+        if ja["status"] == "running" && jb["status"] == "running" {
+            break;
+        }
+        assert!(
+            ja["status"] != "completed" && jb["status"] != "completed",
+            "one finished before the other started"
+        );
+        assert!(t0.elapsed() < Duration::from_secs(20));
+        tokio::time::sleep(Duration::from_millis(10)).await;
+    }
+    let m = s.get("/metrics").await.text();
+    assert!(
+        m.lines()
+            .any(|l| l == "meniscus_jobs{status=\"running\"} 2"),
+        "{m}"
+    );
+    assert!(m.lines().any(|l| l == "meniscus_workers 2"));
+    for id in [&a, &b] {
+        assert_eq!(
+            s.wait_finished(id, Duration::from_secs(30)).await["status"],
+            "completed"
+        );
+    }
     s.server.shutdown().await;
 }

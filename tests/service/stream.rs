@@ -150,13 +150,27 @@ async fn live_stream_of_a_one_phase_job() {
 async fn two_phases_and_walls_are_in_meta_and_frames() {
     let s = TestServer::start().await;
     let id = s
-        .submit(json!({"preset": "stratified", "params": {"resolution": 10, "end": 0.05}}))
+        .submit(
+            json!({"preset": "stratified", "params": {"resolution": 10, "end": 0.05,
+            "boundaries.y_min.contact_angle_deg": 60}}),
+        )
         .await;
     let mut ws = connect(&s, &id, "").await;
     let g = collect(&mut ws).await;
     assert_eq!(g.meta["phase"], true);
     assert_eq!(g.meta["walls"].as_array().map(Vec::len), Some(4));
     assert_eq!(g.meta["phases"][1]["name"], "heavy");
+    let walls = g.meta["walls"].as_array().expect("walls");
+    let y_min = walls
+        .iter()
+        .find(|w| w["side"] == "y_min")
+        .expect("y_min wall");
+    assert_eq!(y_min["contact_angle_deg"], 60.0);
+    let x_max = walls
+        .iter()
+        .find(|w| w["side"] == "x_max")
+        .expect("x_max wall");
+    assert_eq!(x_max["contact_angle_deg"], Value::Null);
     assert_eq!(g.status["status"], "completed");
     let f = g.frames.last().expect("a frame");
     let ph = f.phase.as_ref().expect("phase array in a two-phase frame");
@@ -252,5 +266,34 @@ async fn frames_stored_per_job_are_limited() {
         .collect();
     // 11 outputs, at most 4 stored: every third one.
     assert_eq!(idx, [0, 3, 6, 9]);
+    s.server.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_client_far_behind_catches_up_from_the_history() {
+    // 401 output records: more than the event channel holds (256), so a client that reads
+    // nothing until the end lags behind it and must be served from the history.
+    let s = TestServer::start().await;
+    let id = s
+        .submit(
+            json!({"preset": "hydrostatic", "params": {"resolution": 8, "end": 0.04,
+            "output.interval": 0.0001}}),
+        )
+        .await;
+    let mut slow = connect(&s, &id, "").await;
+    let j = s.wait_finished(&id, Duration::from_secs(60)).await;
+    assert_eq!(j["status"], "completed", "{j}");
+    let g = collect(&mut slow).await;
+    let idx = indices(&g);
+    assert_eq!(
+        idx,
+        (0..=400).collect::<Vec<u64>>(),
+        "no record lost or repeated"
+    );
+    assert_eq!(g.status["status"], "completed");
+    // At most 200 frames stored (the default limit): every third one of 401 (0, 3, ..., 399).
+    let fl = s.get(&format!("/api/v1/jobs/{id}/frames")).await.json();
+    assert_eq!(fl["count"], 134, "{}", fl["count"]);
+    assert_eq!(fl["frames"][133]["index"], 399);
     s.server.shutdown().await;
 }
