@@ -57,7 +57,8 @@ paths:
       description: |
         `meniscus_jobs{status=...}`, `meniscus_queue_length`, `meniscus_workers`,
         `meniscus_steps_per_second`, `meniscus_steps_total`, `meniscus_socket_clients`,
-        `meniscus_frames_sent_total`, `meniscus_frames_dropped_total`, `meniscus_jobs_submitted_total`.
+        `meniscus_frames_sent_total`, `meniscus_frames_dropped_total`, `meniscus_stream_catchups_total`,
+        `meniscus_jobs_submitted_total`.
       security: []
       responses:
         "200":

@@ -36,6 +36,9 @@ pub struct Config {
     pub checkpoint_every: u64,
     /// Lease a worker holds on a claimed job, renewed by its heartbeat (default 30 s).
     pub lease: Duration,
+    /// Messages a job's event channel holds for a slow socket client before it has to catch up
+    /// from the history (default 256).
+    pub event_capacity: usize,
     /// Rayon threads per job (`MENISCUS_THREADS_PER_JOB`, default cores / workers, at least 1).
     pub threads_per_job: usize,
 }
@@ -55,6 +58,7 @@ impl Default for Config {
             stream_fps: 20.0,
             checkpoint_every: 50,
             lease: Duration::from_secs(30),
+            event_capacity: super::jobs::EVENT_CAPACITY,
             threads_per_job: 0,
         }
     }

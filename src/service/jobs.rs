@@ -24,7 +24,8 @@ pub enum Event {
     Status(Arc<str>),
 }
 
-/// Capacity of a job's event channel; a client further behind catches up from the history.
+/// Default capacity of a job's event channel; a client further behind catches up from the
+/// history.
 pub const EVENT_CAPACITY: usize = 256;
 
 /// What a new subscriber gets: the diagnostics history (index, message), the final status if
@@ -51,11 +52,18 @@ pub struct LiveJob {
 
 impl Default for LiveJob {
     fn default() -> Self {
+        Self::with_capacity(EVENT_CAPACITY)
+    }
+}
+
+impl LiveJob {
+    /// A live job whose event channel holds `capacity` messages.
+    pub fn with_capacity(capacity: usize) -> Self {
         Self {
             cancel: AtomicBool::new(false),
             meta: watch::Sender::new(None),
             frame: watch::Sender::new(None),
-            events: broadcast::Sender::new(EVENT_CAPACITY),
+            events: broadcast::Sender::new(capacity.max(1)),
             history: Mutex::new(Vec::new()),
             status: Mutex::new(None),
         }
@@ -120,12 +128,26 @@ impl LiveJob {
 }
 
 /// The live jobs of this process.
-#[derive(Default)]
 pub struct Hub {
     jobs: Mutex<HashMap<String, Arc<LiveJob>>>,
+    capacity: usize,
+}
+
+impl Default for Hub {
+    fn default() -> Self {
+        Self::new(EVENT_CAPACITY)
+    }
 }
 
 impl Hub {
+    /// A hub whose jobs' event channels hold `capacity` messages.
+    pub fn new(capacity: usize) -> Self {
+        Self {
+            jobs: Mutex::new(HashMap::new()),
+            capacity,
+        }
+    }
+
     fn map(&self) -> std::sync::MutexGuard<'_, HashMap<String, Arc<LiveJob>>> {
         self.jobs.lock().unwrap_or_else(|e| e.into_inner())
     }
@@ -137,7 +159,11 @@ impl Hub {
 
     /// The live job, created if missing.
     pub fn ensure(&self, id: &str) -> Arc<LiveJob> {
-        self.map().entry(id.to_string()).or_default().clone()
+        let cap = self.capacity;
+        self.map()
+            .entry(id.to_string())
+            .or_insert_with(|| Arc::new(LiveJob::with_capacity(cap)))
+            .clone()
     }
 
     /// Forget a finished job (clients still holding it keep their copy).
@@ -159,4 +185,35 @@ pub fn new_id() -> String {
         super::store::now_ms() as u64 & 0xffff_ffff_ffff,
         r
     )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use tokio::sync::broadcast::error::TryRecvError;
+
+    #[test]
+    fn a_lagging_subscriber_finds_every_record_in_the_history() {
+        let live = LiveJob::default();
+        live.publish_diagnostics(0, "d0".into());
+        let (history, status, mut rx) = live.subscribe();
+        assert_eq!(history.len(), 1);
+        assert!(status.is_none());
+        let n = EVENT_CAPACITY as u64 + 50;
+        for k in 1..=n {
+            live.publish_diagnostics(k, format!("d{k}").into());
+        }
+        // A re-emitted index (a resumed run) replaces, never duplicates.
+        live.publish_diagnostics(3, "d3 again".into());
+        assert!(matches!(rx.try_recv(), Err(TryRecvError::Lagged(_))));
+        let rest = live.history_after(Some(0));
+        assert_eq!(
+            rest.iter().map(|r| r.0).collect::<Vec<_>>(),
+            (1..=n).collect::<Vec<_>>()
+        );
+        assert_eq!(&*rest[2].1, "d3 again");
+        live.publish_status("done".into());
+        let (_, status, _) = live.subscribe();
+        assert_eq!(status.as_deref(), Some("done"));
+    }
 }

@@ -12,6 +12,8 @@ use super::store::JobStatus;
 pub struct Metrics {
     /// Engine steps taken by all workers.
     pub steps_total: AtomicU64,
+    /// Times a socket client fell behind the event channel and caught up from the history.
+    pub stream_catchups: AtomicU64,
     /// Jobs accepted.
     pub jobs_submitted: AtomicU64,
     /// Socket clients connected now.
@@ -105,6 +107,13 @@ pub fn render(m: &Metrics, counts: &[(JobStatus, u64)], workers: usize) -> Strin
         "Frames replaced by a newer one before a slow client got them.",
         "counter",
         m.frames_dropped.load(Ordering::Relaxed) as f64,
+    );
+    gauge(
+        &mut s,
+        "meniscus_stream_catchups_total",
+        "Times a slow socket client caught up on diagnostics from the history.",
+        "counter",
+        m.stream_catchups.load(Ordering::Relaxed) as f64,
     );
     gauge(
         &mut s,

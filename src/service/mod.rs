@@ -77,7 +77,7 @@ pub async fn start(config: Config) -> Result<Server, ServiceError> {
     }
     let store: Arc<dyn JobStore> = Arc::new(store);
     let files = FileStore::new(&dir).map_err(|e| ServiceError::Io(dir.display().to_string(), e))?;
-    let hub = Arc::new(Hub::default());
+    let hub = Arc::new(Hub::new(config.event_capacity));
     for job in store.unfinished()? {
         hub.ensure(&job.id);
     }

@@ -197,6 +197,7 @@ async fn live_session(
                     return Ok(());
                 }
                 Err(RecvError::Lagged(_)) => {
+                    st.metrics.stream_catchups.fetch_add(1, Ordering::Relaxed);
                     for (k, t) in live.history_after(last) {
                         text(tx, &t).await?;
                         last = Some(k);

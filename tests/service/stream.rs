@@ -270,20 +270,51 @@ async fn frames_stored_per_job_are_limited() {
 }
 
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
-async fn a_client_far_behind_catches_up_from_the_history() {
-    // 401 output records: more than the event channel holds (256), so a client that reads
-    // nothing until the end lags behind it and must be served from the history.
-    let s = TestServer::start().await;
+async fn a_slow_client_with_a_small_event_channel_gets_every_record() {
+    // 401 output records, an event channel of 8, a client that reads nothing until the job is
+    // over: every record still arrives, once, in order.
+    let s = TestServer::start_with(|c| {
+        c.event_capacity = 8;
+        c.max_frames = 20;
+    })
+    .await;
     let id = s
         .submit(
             json!({"preset": "hydrostatic", "params": {"resolution": 8, "end": 0.04,
             "output.interval": 0.0001}}),
         )
         .await;
-    let mut slow = connect(&s, &id, "").await;
+    // A small receive buffer, so that the server's sends block while the client sleeps.
+    let sock = tokio::net::TcpSocket::new_v4().expect("socket");
+    sock.set_recv_buffer_size(4096).expect("rcvbuf");
+    let tcp = sock.connect(s.addr()).await.expect("connect");
+    let url = format!("ws://{}/api/v1/jobs/{id}/stream", s.addr());
+    let (mut slow, _) =
+        tokio_tungstenite::client_async(url, tokio_tungstenite::MaybeTlsStream::Plain(tcp))
+            .await
+            .expect("websocket");
     let j = s.wait_finished(&id, Duration::from_secs(60)).await;
     assert_eq!(j["status"], "completed", "{j}");
+    tokio::time::sleep(Duration::from_millis(300)).await;
     let g = collect(&mut slow).await;
+    let m = s.get("/metrics").await.text();
+    let catchups: f64 = m
+        .lines()
+        .find_map(|l| l.strip_prefix("meniscus_stream_catchups_total "))
+        .and_then(|v| v.parse().ok())
+        .expect("catchups metric");
+    let dropped: f64 = m
+        .lines()
+        .find_map(|l| l.strip_prefix("meniscus_frames_dropped_total "))
+        .and_then(|v| v.parse().ok())
+        .expect("dropped metric");
+    eprintln!(
+        "catchups {catchups}, frames dropped {dropped}, frames received {}",
+        g.frames.len()
+    );
+    // Whether this client fell behind the channel depends on the kernel's socket buffers (it
+    // usually does not: loopback buffers take megabytes); the catch-up itself is unit-tested in
+    // `service::jobs`. What must hold either way: every record, once, in order.
     let idx = indices(&g);
     assert_eq!(
         idx,
@@ -291,9 +322,9 @@ async fn a_client_far_behind_catches_up_from_the_history() {
         "no record lost or repeated"
     );
     assert_eq!(g.status["status"], "completed");
-    // At most 200 frames stored (the default limit): every third one of 401 (0, 3, ..., 399).
+    // At most 20 frames stored here: every 21st one of 401 (0, 21, ..., 399).
     let fl = s.get(&format!("/api/v1/jobs/{id}/frames")).await.json();
-    assert_eq!(fl["count"], 134, "{}", fl["count"]);
-    assert_eq!(fl["frames"][133]["index"], 399);
+    assert_eq!(fl["count"], 20, "{}", fl["count"]);
+    assert_eq!(fl["frames"][19]["index"], 399);
     s.server.shutdown().await;
 }
