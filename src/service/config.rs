@@ -126,8 +126,11 @@ impl Config {
                 self.workers
             )));
         }
-        if !(self.stream_fps.is_finite() && self.stream_fps > 0.0) {
-            return Err(ServiceError::Config("stream_fps must be positive".into()));
+        if !(self.stream_fps.is_finite() && self.stream_fps >= super::stream::MIN_FPS) {
+            return Err(ServiceError::Config(format!(
+                "stream_fps must be a number of at least {}",
+                super::stream::MIN_FPS
+            )));
         }
         if self.max_body_bytes == 0 || self.max_frames == 0 || self.checkpoint_every == 0 {
             return Err(ServiceError::Config(

@@ -117,6 +117,14 @@ impl LiveJob {
         (h.clone(), st, rx)
     }
 
+    /// True once the final status is published.
+    pub fn is_finished(&self) -> bool {
+        self.status
+            .lock()
+            .unwrap_or_else(|e| e.into_inner())
+            .is_some()
+    }
+
     /// History records with an index greater than `after`.
     pub fn history_after(&self, after: Option<u64>) -> Vec<(u64, Arc<str>)> {
         self.history()

@@ -30,6 +30,8 @@ use super::AppState;
 
 /// A send that takes longer than this closes the client.
 const SEND_TIMEOUT: Duration = Duration::from_secs(10);
+/// Smallest frame rate a client may ask for.
+pub const MIN_FPS: f64 = 0.01;
 /// Ping period.
 const PING_EVERY: Duration = Duration::from_secs(20);
 
@@ -67,7 +69,9 @@ pub async fn handler(
             .ok()
             .filter(|f| f.is_finite() && *f > 0.0)
             .ok_or_else(|| ApiError::BadRequest("fps must be a positive number".into()))?
-            .min(st.config.stream_fps),
+            .min(st.config.stream_fps)
+            // A period of at most 100 s: Duration::from_secs_f64 must never see an overflow.
+            .max(MIN_FPS),
     };
     let replay = q.get("frames").is_none_or(|v| v != "false" && v != "0");
     let ws = ws.map_err(|e| ApiError::BadRequest(format!("expected a WebSocket upgrade: {e}")))?;
@@ -92,7 +96,8 @@ async fn session(st: AppState, id: String, socket: WebSocket, fps: f64, replay: 
         let _ = closed_tx.send(());
     });
     let result = loop {
-        if let Some(live) = st.hub.get(&id) {
+        // A job that just ended may still be in the hub: replay it from the store.
+        if let Some(live) = st.hub.get(&id).filter(|l| !l.is_finished()) {
             break live_session(&st, &live, &mut tx, &mut closed, fps).await;
         }
         match st.store.get(&id) {
@@ -174,7 +179,7 @@ async fn live_session(
         text(tx, &s).await?;
         return Ok(());
     }
-    let period = Duration::from_secs_f64(1.0 / fps);
+    let period = Duration::from_secs_f64(1.0 / fps.max(MIN_FPS));
     let mut next_frame = Instant::now();
     let mut pending = false;
     let mut ping = tokio::time::interval_at(Instant::now() + PING_EVERY, PING_EVERY);
@@ -258,7 +263,7 @@ async fn stored_session(
         text(tx, &diagnostics_message(row.index, &row.record)).await?;
     }
     if replay {
-        let period = Duration::from_secs_f64(1.0 / fps);
+        let period = Duration::from_secs_f64(1.0 / fps.max(MIN_FPS));
         let indices = st.files.frame_indices(id).unwrap_or_default();
         for k in indices {
             let files = st.files.clone();

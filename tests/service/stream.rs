@@ -240,6 +240,19 @@ async fn finished_jobs_replay_from_stored_frames() {
     let mut ws = connect(&s, &id, "?frames=false").await;
     let g = collect(&mut ws).await;
     assert!(g.frames.is_empty());
+    // Absurd frame rates are clamped, never a panic; a malformed one is a 400.
+    let mut ws = connect(&s, &id, "?frames=false&fps=1e-300").await;
+    assert_eq!(collect(&mut ws).await.diagnostics.len(), 11);
+    let mut ws = connect(&s, &id, "?fps=1e300").await;
+    assert_eq!(collect(&mut ws).await.frames.len(), 11);
+    let url = format!("ws://{}/api/v1/jobs/{id}/stream?fps=abc", s.addr());
+    match tokio_tungstenite::connect_async(url)
+        .await
+        .expect_err("400")
+    {
+        tokio_tungstenite::tungstenite::Error::Http(r) => assert_eq!(r.status(), 400),
+        other => panic!("{other}"),
+    }
     // A stream of an unknown job is refused before the upgrade.
     let url = format!("ws://{}/api/v1/jobs/0000000000000000dead/stream", s.addr());
     let err = tokio_tungstenite::connect_async(url)
