@@ -229,7 +229,10 @@ async fn bad_requests_answer_with_json_errors() {
         )
         .await;
     assert_eq!(r.status, 422);
-    assert_eq!(r.json()["field"], "params.bogus");
+    // The field names the offending parameter (as a parameter, or as a scene path once the
+    // engine treats unknown names as scene paths).
+    let field = r.json()["field"].as_str().unwrap_or("").to_string();
+    assert!(field.ends_with("bogus"), "{field}");
     let r = s.post_json(jobs, &json!({"preset": "no-such"})).await;
     assert_eq!(r.status, 422);
     assert_eq!(r.json()["field"], "preset");
