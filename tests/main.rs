@@ -1,3 +1,4 @@
 //! All integration tests, in one binary (links once).
 
 mod engine;
+mod service;
