@@ -13,7 +13,11 @@ if [ ! -x "${CHROMIUM:-/usr/bin/chromium}" ]; then
   echo "browser-test: no Chromium at ${CHROMIUM:-/usr/bin/chromium} (apt-get install -y chromium)" >&2
   exit 2
 fi
-cargo build --release -j "$jobs" --bin meniscus
+# scripts/test.sh has just built target/release/meniscus with `cargo test --release`; building the
+# bin alone would resolve other features and rebuild half the dependency tree.
+if [ -z "${MENISCUS_SKIP_BUILD:-}" ] || [ ! -x "$CARGO_TARGET_DIR/release/meniscus" ]; then
+  cargo build --release -j "$jobs" --bin meniscus
+fi
 ( cd tests/browser && { [ -d node_modules/playwright-core ] || npm ci --no-audit --no-fund; } )
 
 data="$(mktemp -d)"

@@ -5,5 +5,5 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo test --release
 if [ -x scripts/browser-test.sh ]; then
-  scripts/browser-test.sh
+  MENISCUS_SKIP_BUILD=1 scripts/browser-test.sh
 fi

@@ -252,9 +252,10 @@ async function submit() {
   }
   try {
     const r = await api("/api/v1/jobs", { method: "POST", body });
+    // Select first (it sets the current job synchronously), then say so and refresh the list.
+    select(r.id);
     msg.textContent = `queued ${r.id}`;
     await refreshJobs();
-    select(r.id);
   } catch (e) { msg.className = "msg error"; msg.textContent = e.message; }
 }
 
