@@ -217,6 +217,42 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         f64::NAN
     };
     let pts = zero_crossings(sim);
+    // Contact angles on the first wall the liquid touches (within 1.5 dx), METHOD.md 8.
+    let dx = sim.dx;
+    let dom = sim.domain;
+    let touches = |side: usize| -> bool {
+        (nw..n).any(|i| {
+            if sim.parts.phase[i] == 0 {
+                return false;
+            }
+            let x = sim.parts.x[i];
+            let dist = match side {
+                0 => x[0] - dom.min[0],
+                1 => dom.max[0] - x[0],
+                2 => x[1] - dom.min[1],
+                _ => dom.max[1] - x[1],
+            };
+            dist < 1.5 * dx
+        })
+    };
+    let sides = [
+        (0usize, &scene.boundaries.x_min),
+        (1, &scene.boundaries.x_max),
+        (2, &scene.boundaries.y_min),
+        (3, &scene.boundaries.y_max),
+    ];
+    if let Some((side, _)) = sides.iter().find(|(k, b)| b.is_wall() && touches(*k)) {
+        if let Some(c) = wall_contact(sim, &pts, *side, 2.0 * h) {
+            r.push("contact_wall", *side as f64);
+            r.push("contact_angle_left", c.angle_left);
+            r.push("contact_angle_right", c.angle_right);
+            r.push("contact_angle_height_width", c.angle_height_width);
+            r.push("contact_left", c.contact_left);
+            r.push("contact_right", c.contact_right);
+            r.push("base_width", c.base_width);
+            r.push("height", c.height);
+        }
+    }
     let (area_c, _) = contour_area(&pts);
     let (mut xmin, mut xmax, mut ymin, mut ymax) = (
         f64::INFINITY,
@@ -250,4 +286,113 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
             sim.interface.phi_gradient_deviation,
         );
     }
+}
+
+/// Algebraic (Kasa) circle fit: minimises sum (x^2 + y^2 + D x + E y + F)^2; returns
+/// (centre, radius) or None when the points are too few or collinear.
+pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
+    if pts.len() < 3 {
+        return None;
+    }
+    // Centre the data for conditioning.
+    let m = pts.len() as f64;
+    let c = [
+        pts.iter().map(|p| p[0]).sum::<f64>() / m,
+        pts.iter().map(|p| p[1]).sum::<f64>() / m,
+    ];
+    let mut a = nalgebra::Matrix3::<f64>::zeros();
+    let mut b = nalgebra::Vector3::<f64>::zeros();
+    for p in pts {
+        let (x, y) = (p[0] - c[0], p[1] - c[1]);
+        let row = nalgebra::Vector3::new(x, y, 1.0);
+        a += row * row.transpose();
+        b -= row * (x * x + y * y);
+    }
+    let s = a.lu().solve(&b)?;
+    let (d, e, f) = (s[0], s[1], s[2]);
+    let xc = -0.5 * d;
+    let yc = -0.5 * e;
+    let r2 = xc * xc + yc * yc - f;
+    (r2 > 0.0 && r2.is_finite()).then(|| ([xc + c[0], yc + c[1]], r2.sqrt()))
+}
+
+/// Contact-angle diagnostics of the liquid on one wall (METHOD.md 8), in wall coordinates: `t`
+/// along the wall, `s` the distance from it into the fluid.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct WallContact {
+    /// Apparent angle from a circle fit of the left half of the interface (degrees, inside the
+    /// liquid), left meaning smaller t.
+    pub angle_left: f64,
+    /// Same, right half.
+    pub angle_right: f64,
+    /// Angle from height and base width, tan(theta/2) = 2 H / w (degrees).
+    pub angle_height_width: f64,
+    /// Contact points along the wall (t of the fitted circles' wall intersections).
+    pub contact_left: f64,
+    /// Right contact point.
+    pub contact_right: f64,
+    /// Base width (m).
+    pub base_width: f64,
+    /// Height of the interface above the wall (m).
+    pub height: f64,
+}
+
+/// Measure the contact of the liquid with the wall at side `side` (0 x_min, 1 x_max, 2 y_min,
+/// 3 y_max) from the interface points `pts`; points within `skip` of the wall are left out of
+/// the circle fits.
+pub fn wall_contact(
+    sim: &Simulation,
+    pts: &[[f64; 2]],
+    side: usize,
+    skip: f64,
+) -> Option<WallContact> {
+    let d = &sim.domain;
+    // (t, s) coordinates: s = distance from the wall into the box, t along it, oriented so that
+    // the fluid is to the left of increasing t when looking from the wall (any fixed choice).
+    let to_ts = |p: [f64; 2]| -> [f64; 2] {
+        match side {
+            0 => [p[1], p[0] - d.min[0]],
+            1 => [p[1], d.max[0] - p[0]],
+            2 => [p[0], p[1] - d.min[1]],
+            _ => [p[0], d.max[1] - p[1]],
+        }
+    };
+    let ts: Vec<[f64; 2]> = pts.iter().map(|&p| to_ts(p)).collect();
+    if ts.len() < 6 {
+        return None;
+    }
+    let height = ts.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+    let far: Vec<[f64; 2]> = ts.iter().copied().filter(|p| p[1] > skip).collect();
+    let whole = fit_circle(&far)?;
+    let tmid = whole.0[0];
+    let left: Vec<[f64; 2]> = far.iter().copied().filter(|p| p[0] <= tmid).collect();
+    let right: Vec<[f64; 2]> = far.iter().copied().filter(|p| p[0] >= tmid).collect();
+    // Each half: the angle from the fitted circle, cos(theta) = -s_c / R, and its wall point.
+    let half = |pts: &[[f64; 2]], sign: f64| -> (f64, f64) {
+        match fit_circle(pts) {
+            Some((c, r)) => {
+                let ct = (-c[1] / r).clamp(-1.0, 1.0);
+                let h2 = r * r - c[1] * c[1];
+                let t = if h2 >= 0.0 {
+                    c[0] + sign * h2.sqrt()
+                } else {
+                    f64::NAN
+                };
+                (ct.acos().to_degrees(), t)
+            }
+            None => (f64::NAN, f64::NAN),
+        }
+    };
+    let (al, tl) = half(&left, -1.0);
+    let (ar, tr) = half(&right, 1.0);
+    let w = tr - tl;
+    Some(WallContact {
+        angle_left: al,
+        angle_right: ar,
+        angle_height_width: (2.0 * (2.0 * height / w).atan()).to_degrees(),
+        contact_left: tl,
+        contact_right: tr,
+        base_width: w,
+        height,
+    })
 }

@@ -659,6 +659,9 @@ impl Simulation {
     /// rest to round-off, where plain rho g leaves a current (the LS gradient of a pressure cannot
     /// equal a smeared rho g everywhere). Offsets only: periodic sides need no special case.
     fn body_force(&mut self) {
+        if self.multiphase && self.parts.n_wall > 0 {
+            self.extrapolate_phi_to_walls();
+        }
         self.gravity_force();
         if let Some(sigma) = self.sigma {
             let t0 = Instant::now();
@@ -708,7 +711,6 @@ impl Simulation {
             }
             return;
         }
-        self.extrapolate_phi_to_walls();
         self.grad_phi.resize(n, [0.0; 2]);
         self.grad_rho.resize(n, [0.0; 2]);
         self.st

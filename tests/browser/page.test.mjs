@@ -83,6 +83,17 @@ try {
     return n;
   });
   check(plotPx > 100, `diagnostics curve drawn (${plotPx} px)`);
+  // The contact-angle plot: the heavy layer meets the side walls, the engine reports its
+  // angle there (contact_angle_left), drawn in the left series colour (#2563eb).
+  const anglePx = await page.evaluate(() => {
+    const c = document.querySelector("#plot-angles canvas");
+    const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
+    let n = 0;
+    for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - 37) < 30 && Math.abs(d[i + 1] - 99) < 30 && Math.abs(d[i + 2] - 235) < 30) n++;
+    return n;
+  });
+  const angleKeys = await page.evaluate(() => Object.keys(window.meniscus.diags[window.meniscus.diags.length - 1]).filter((k) => /contact_angle/.test(k)));
+  check(anglePx > 100 && angleKeys.includes("contact_angle_left"), `contact-angle curve drawn (${anglePx} px; keys ${angleKeys.join(", ")})`);
   // Replay: the slider goes back to frame 0 (t = 0).
   const max = await page.$eval("#replay", (r) => Number(r.max));
   check(max === 10, `replay slider over 11 stored frames (max ${max})`);

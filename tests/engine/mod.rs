@@ -10,3 +10,4 @@ mod poisson;
 mod scene;
 mod support;
 mod surface_tension;
+mod wetting;
