@@ -15,6 +15,7 @@ use crate::engine::Simulation;
 pub struct DirWriter {
     dir: PathBuf,
     csv: Option<BufWriter<File>>,
+    columns: Vec<&'static str>,
     frames: bool,
     frame_list: Vec<(f64, String)>,
     quiet: bool,
@@ -33,6 +34,7 @@ impl DirWriter {
         Ok(Self {
             dir: dir.to_path_buf(),
             csv: None,
+            columns: Vec::new(),
             frames,
             frame_list: Vec::new(),
             quiet,
@@ -98,10 +100,21 @@ impl Observer for DirWriter {
             let mut w = BufWriter::new(f);
             writeln!(w, "{}", csv_header(rec)).map_err(io)?;
             self.csv = Some(w);
+            self.columns = rec.values.iter().map(|(k, _)| *k).collect();
             self.start_step = sim.step;
         }
         if let Some(w) = self.csv.as_mut() {
-            writeln!(w, "{}", csv_line(rec)).map_err(io)?;
+            // By the header's columns: a value a later record lacks is an empty cell.
+            let line = self
+                .columns
+                .iter()
+                .map(|k| match rec.get(k) {
+                    Some(v) if v.is_finite() => format!("{v}"),
+                    _ => String::new(),
+                })
+                .collect::<Vec<_>>()
+                .join(",");
+            writeln!(w, "{line}").map_err(io)?;
         }
         if self.frames {
             let name = format!("frame_{index:05}.vtu");

@@ -241,17 +241,36 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         (2, &scene.boundaries.y_min),
         (3, &scene.boundaries.y_max),
     ];
-    if let Some((side, _)) = sides.iter().find(|(k, b)| b.is_wall() && touches(*k)) {
-        if let Some(c) = wall_contact(sim, &pts, *side, 2.0 * h) {
-            r.push("contact_wall", *side as f64);
-            r.push("contact_angle_left", c.angle_left);
-            r.push("contact_angle_right", c.angle_right);
-            r.push("contact_angle_height_width", c.angle_height_width);
-            r.push("contact_left", c.contact_left);
-            r.push("contact_right", c.contact_right);
-            r.push("base_width", c.base_width);
-            r.push("height", c.height);
-        }
+    // A fixed set of columns in every record of a scene with walls (NaN when not measurable:
+    // no wall touched, or too few interface points), so the CSV keeps one header.
+    if sides.iter().any(|(_, b)| b.is_wall()) {
+        let hit = sides.iter().find(|(k, b)| b.is_wall() && touches(*k));
+        let c =
+            hit.and_then(|(side, _)| wall_contact(sim, &pts, *side, 2.0 * h).map(|c| (*side, c)));
+        let nan = f64::NAN;
+        let (side, c) = match c {
+            Some((s, c)) => (s as f64, c),
+            None => (
+                nan,
+                WallContact {
+                    angle_left: nan,
+                    angle_right: nan,
+                    angle_height_width: nan,
+                    contact_left: nan,
+                    contact_right: nan,
+                    base_width: nan,
+                    height: nan,
+                },
+            ),
+        };
+        r.push("contact_wall", side);
+        r.push("contact_angle_left", c.angle_left);
+        r.push("contact_angle_right", c.angle_right);
+        r.push("contact_angle_height_width", c.angle_height_width);
+        r.push("contact_left", c.contact_left);
+        r.push("contact_right", c.contact_right);
+        r.push("base_width", c.base_width);
+        r.push("height", c.height);
     }
     let (area_c, _) = contour_area(&pts);
     let (mut xmin, mut xmax, mut ymin, mut ymax) = (
