@@ -99,12 +99,7 @@ pub async fn start(config: Config) -> Result<Server, ServiceError> {
         .map_err(|e| ServiceError::Io("local address".into(), e))?;
     let stop = Arc::new(Stop::default());
     let ctx = WorkerCtx {
-        store,
-        files,
-        hub,
-        metrics: state.metrics.clone(),
-        config: config.clone(),
-        wake: state.wake.clone(),
+        app: state.clone(),
         stop: stop.clone(),
     };
     let mut workers = Vec::with_capacity(config.workers);

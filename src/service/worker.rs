@@ -19,11 +19,9 @@ use crate::engine::{EngineError, Simulation};
 use crate::output::{csv_header, csv_line};
 use crate::scene::{Boundary, Scene};
 
-use super::frames::{self, FileStore};
-use super::jobs::{Hub, LiveJob};
-use super::metrics::Metrics;
-use super::store::{DiagRow, Finish, JobRecord, JobStatus, JobStore};
-use super::Config;
+use super::frames;
+use super::jobs::LiveJob;
+use super::store::{DiagRow, Finish, JobRecord, JobStatus};
 
 /// Wakes idle workers when a job is queued.
 #[derive(Default)]
@@ -83,23 +81,21 @@ impl Stop {
     }
 }
 
-/// What every worker shares.
+/// What every worker shares: the handlers' state (store, files, live jobs, metrics,
+/// configuration, wake-ups) and the stop flag.
 #[derive(Clone)]
 pub struct WorkerCtx {
-    /// Job records.
-    pub store: Arc<dyn JobStore>,
-    /// Frames and checkpoints.
-    pub files: FileStore,
-    /// Live jobs.
-    pub hub: Arc<Hub>,
-    /// Counters.
-    pub metrics: Arc<Metrics>,
-    /// Configuration.
-    pub config: Arc<Config>,
-    /// Wake-ups.
-    pub wake: Arc<Wake>,
+    /// The state the HTTP handlers share.
+    pub app: super::AppState,
     /// Stop flag.
     pub stop: Arc<Stop>,
+}
+
+impl std::ops::Deref for WorkerCtx {
+    type Target = super::AppState;
+    fn deref(&self) -> &super::AppState {
+        &self.app
+    }
 }
 
 /// Start worker `k` on its own OS thread.
