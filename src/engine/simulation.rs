@@ -497,6 +497,7 @@ impl Simulation {
                 grad_mu: self.multiphase.then_some(&self.grad_mu[..]),
                 rhs: &self.vrhs,
                 dt,
+                incremental: self.scene.scheme.viscous == crate::scene::ViscousForm::Incremental,
             };
             let res = visc.solve(&inp, &mut self.vstar);
             if let Some(k) = self.stages.iter().position(|s| *s == stage::VISCOUS) {

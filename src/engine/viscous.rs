@@ -5,6 +5,8 @@
 //! corners); at free-slip walls the normal component is zero and the tangential one has zero normal
 //! derivative (the PDE row plus a Neumann row). The surface force never enters here (METHOD.md 5c).
 
+use rayon::prelude::*;
+
 use super::domain::Vec2;
 use super::least_squares::{constrained_row, PdeRow, Stencils};
 use super::linear_solver::{SolveStats, SolverError, SystemSolver};
@@ -30,6 +32,8 @@ pub struct ViscousInput<'a> {
     pub rhs: &'a [Vec2],
     /// Time step.
     pub dt: f64,
+    /// Solve for the increment v* - v^n (true) or for v* itself (the filtered classic form).
+    pub incremental: bool,
 }
 
 /// Reused buffers and solvers of the viscous step.
@@ -38,6 +42,7 @@ pub struct Viscous {
     kappa: [Vec<f64>; 2],
     b: Vec<f64>,
     x: Vec<f64>,
+    explicit: Vec<Vec2>,
     solvers: [SystemSolver; 2],
 }
 
@@ -50,6 +55,7 @@ impl Viscous {
             kappa: [Vec::new(), Vec::new()],
             b: Vec::new(),
             x: Vec::new(),
+            explicit: Vec::new(),
             solvers: [
                 SystemSolver::new(PcKind::Ilu0, tol),
                 SystemSolver::new(PcKind::Ilu0, tol),
@@ -104,17 +110,67 @@ impl Viscous {
                 }
             });
         }
+        // Incremental form (`scheme.viscous = "incremental"`): the rows are solved for
+        // dv = v* - v^n with the explicit operator applied to v^n on the right. The augmented fit
+        // is a low-pass filter of whatever it solves for; applied to v itself (the filtered
+        // default) it strips a fixed fraction of the velocity every step however small dt
+        // (measured: Taylor-Green at nu = 2e-3 decayed 58x too fast with 260 steps; the
+        // oscillating drop runs 15-20 % slow). Applied to dv = O(dt) it costs O(dt).
+        let (nb, st, parts) = (inp.nb, inp.st, inp.parts);
+        if inp.incremental {
+            self.explicit.resize(n, [0.0; 2]);
+            self.explicit.par_iter_mut().enumerate().for_each(|(i, r)| {
+                let v = parts.v[i];
+                // Increment already in rhs (the lagged grad mu term), then (dt/rho) times
+                // mu lap v^n + grad mu . grad v^n.
+                *r = [inp.rhs[i][0] - v[0], inp.rhs[i][1] - v[1]];
+                if parts.is_wall(i) {
+                    return;
+                }
+                let (mut lap, mut gx, mut gy) = ([0.0; 2], [0.0; 2], [0.0; 2]);
+                for e in nb.range(i) {
+                    let vj = parts.v[nb.index[e] as usize];
+                    let c = &st.coef[e];
+                    let l = c[3] + c[5];
+                    for k in 0..2 {
+                        lap[k] += l * vj[k];
+                        gx[k] += c[1] * vj[k];
+                        gy[k] += c[2] * vj[k];
+                    }
+                }
+                let gm = inp.grad_mu.map(|g| g[i]).unwrap_or([0.0, 0.0]);
+                let f = inp.dt / inp.rho[i];
+                for k in 0..2 {
+                    r[k] += f * (inp.mu[i] * lap[k] + gm[0] * gx[k] + gm[1] * gy[k]);
+                }
+            });
+        }
         let mut stats = [SolveStats::default(); 2];
+        if !inp.incremental {
+            for c in 0..2 {
+                let m = if free_slip { c } else { 0 };
+                self.b.clear();
+                self.b
+                    .extend((0..n).map(|i| self.kappa[m][i] * inp.rhs[i][c]));
+                self.x.clear();
+                self.x.extend(inp.parts.v.iter().map(|v| v[c]));
+                stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0)?;
+                for (vs, xi) in vstar.iter_mut().zip(&self.x) {
+                    vs[c] = *xi;
+                }
+            }
+            return Ok(stats);
+        }
         for c in 0..2 {
             let m = if free_slip { c } else { 0 };
             self.b.clear();
             self.b
-                .extend((0..n).map(|i| self.kappa[m][i] * inp.rhs[i][c]));
+                .extend((0..n).map(|i| self.kappa[m][i] * self.explicit[i][c]));
             self.x.clear();
-            self.x.extend(inp.parts.v.iter().map(|v| v[c]));
+            self.x.resize(n, 0.0);
             stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0)?;
-            for (vs, xi) in vstar.iter_mut().zip(&self.x) {
-                vs[c] = *xi;
+            for ((vs, xi), v) in vstar.iter_mut().zip(&self.x).zip(&parts.v) {
+                vs[c] = v[c] + *xi;
             }
         }
         Ok(stats)

@@ -348,6 +348,24 @@ pub struct Scheme {
     /// fast with it).
     #[serde(default = "default_shifting")]
     pub shifting: f64,
+    /// Form of the implicit viscous predictor (METHOD.md 3, 4).
+    #[serde(default)]
+    pub viscous: ViscousForm,
+}
+
+/// How the constrained-least-squares viscous rows are applied.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ViscousForm {
+    /// The rows solved for v* itself (classic FPM). The augmented fit is a low-pass filter that
+    /// removes the part of v not represented by its local quadratic fit once per step, whatever
+    /// dt: a strong stabiliser of the Lagrangian cloud, and a numerical damping whose rate grows
+    /// as 1/dt (an oscillating drop runs 15-20 % slow at R/dx = 10).
+    #[default]
+    Filtered,
+    /// The rows solved for dv = v* - v^n, the explicit operator on v^n on the right: consistent
+    /// as dt -> 0 (no damping of resolved motion), but the cloud keeps its particle-scale noise.
+    Incremental,
 }
 
 fn default_reinit() -> f64 {
@@ -367,6 +385,7 @@ impl Default for Scheme {
             solver_tolerance: None,
             shifting: default_shifting(),
             reinit_threshold: default_reinit(),
+            viscous: ViscousForm::default(),
         }
     }
 }

@@ -371,6 +371,9 @@ fn presets() -> Vec<Preset> {
                     "time": {"end": end, "cfl": 0.2},
                     "output": {"interval": period / 40.0},
                     "jitter": 0.1,
+                    // Undamped dynamics: the filtered viscous form damps resolved motion at a
+                    // rate that grows as 1/dt (see `scheme.viscous`).
+                    "scheme": {"viscous": "incremental"},
                     "case": {"type": "oscillating_drop"}
                 })
             },

@@ -67,6 +67,31 @@ fn taylor_green_vortex_decays_at_the_exact_rate() {
 }
 
 #[test]
+fn viscous_forms_at_low_viscosity_and_small_steps() {
+    // nu = 2e-3, 20 across, 260 steps to 0.02 decay times. The filtered (classic) form removes
+    // the unresolved part of v every step: measured decay rate 58x the exact one. The
+    // incremental form: -1.6 %.
+    let run = |form: &str| {
+        let (s, _, _) = run_scene(&preset(
+            "taylor-green",
+            &[
+                ("resolution", "20"),
+                ("viscosity", "0.002"),
+                ("end_decay", "0.02"),
+                ("time.dt_max", "0.0005"),
+                ("scheme.viscous", &format!("\"{form}\"")),
+            ],
+        ));
+        assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+        error_of(&s, "decay_rate")
+    };
+    let (inc, fil) = (run("incremental"), run("filtered"));
+    eprintln!("low-viscosity Taylor-Green decay rate error: incremental {inc:+.3e}, filtered {fil:+.3e}");
+    assert!(inc.abs() < 0.025, "incremental {inc}");
+    assert!(fil > 20.0, "filtered {fil}");
+}
+
+#[test]
 fn stages_follow_the_scene() {
     let (s, _, _) = run_scene(&preset(
         "hydrostatic",

@@ -84,10 +84,11 @@ fn square_drop_relaxes_to_the_circle_of_the_same_area() {
 
 #[test]
 fn oscillating_drop_period() {
-    // Target: within 2 % of the exact (inviscid) 2D period. Reached at R/dx = 10: +21 % over
-    // 1.6 periods, +30 % from the first 1.1 periods (the first quarter period is the slowest);
-    // +11 % at R/dx = 15 (the error falls with resolution; see the issue notes). This asserts
-    // today's figure so that a regression shows.
+    // Target: within 2 % of the exact (inviscid) 2D period. The preset uses the incremental
+    // viscous form; the filtered default damps resolved motion (TGV at nu = 2e-3 decays 58x
+    // too fast over 260 steps). Measured at R/dx = 10 over 1.1 periods: +17.4 % (the filtered
+    // form: +30 %); +18.8 % over 1.6 periods, +7.4 % at R/dx = 15 (order 2.3). The miss is the
+    // smeared interface band (h = 3 dx) at this resolution. This asserts today's figure.
     let (s, _, _) = run_scene(&preset(
         "oscillating-drop",
         &[
@@ -100,7 +101,7 @@ fn oscillating_drop_period() {
     assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
     let t = error_of(&s, "period");
     eprintln!("oscillating drop: period error {t:+.3e}");
-    assert!(t.is_finite() && t.abs() < 0.35, "period error {t}");
+    assert!(t.is_finite() && t.abs() < 0.19, "period error {t}");
 }
 
 #[test]
