@@ -375,3 +375,197 @@ pub fn rayleigh_taylor(sim: &mut Simulation) -> CaseValues {
     cv.errors.push("amplitude_growth", growth);
     cv
 }
+
+/// The contact angle (degrees, inside the wetting phase) of the wall at `side` (0 x_min,
+/// 1 x_max, 2 y_min, 3 y_max) as seen from the non-background phases; 90 for neutral walls.
+fn angle_of_side(scene: &crate::scene::Scene, side: usize) -> f64 {
+    use crate::scene::Boundary;
+    let b = &scene.boundaries;
+    let bd = [&b.x_min, &b.x_max, &b.y_min, &b.y_max][side];
+    let theta = match bd {
+        Boundary::Wall {
+            contact_angle_deg: Some(t),
+            ..
+        } => *t,
+        _ => 90.0,
+    };
+    let background_wets = scene
+        .wetting_phase
+        .as_ref()
+        .and_then(|w| scene.phases.iter().position(|p| &p.name == w))
+        == Some(0);
+    if background_wets {
+        180.0 - theta
+    } else {
+        theta
+    }
+}
+
+/// The 2D sessile shape under gravity (CASES.md): integrate, from the apex, dx/ds = cos(psi),
+/// dy/ds = sin(psi), dpsi/ds = 1/b + y / lc2 (y down from the apex; lc2 = sigma / (drho g),
+/// negative for a pendant drop) up to psi = theta; returns (half base, height, area).
+fn young_laplace(b: f64, lc2: f64, theta: f64) -> Option<(f64, f64, f64)> {
+    let f = |st: [f64; 4]| -> [f64; 4] {
+        // state: x, y, psi, area (signed: d area = 2 (y_end - y) dx; accumulated as -2 y dx here,
+        // with 2 x_end H added at the end).
+        let (_, y, psi, _) = (st[0], st[1], st[2], st[3]);
+        [
+            psi.cos(),
+            psi.sin(),
+            1.0 / b + y / lc2,
+            -2.0 * y * psi.cos(),
+        ]
+    };
+    let ds = (b * theta / 4000.0).max(1e-12);
+    let mut st = [0.0f64; 4];
+    for _ in 0..400_000 {
+        if st[2] >= theta {
+            break;
+        }
+        let k1 = f(st);
+        let add = |a: [f64; 4], k: [f64; 4], h: f64| {
+            [
+                a[0] + h * k[0],
+                a[1] + h * k[1],
+                a[2] + h * k[2],
+                a[3] + h * k[3],
+            ]
+        };
+        let k2 = f(add(st, k1, 0.5 * ds));
+        let k3 = f(add(st, k2, 0.5 * ds));
+        let k4 = f(add(st, k3, ds));
+        let prev = st;
+        for i in 0..4 {
+            st[i] += ds / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
+        }
+        if st[2] >= theta {
+            // Interpolate back to psi = theta.
+            let t = (theta - prev[2]) / (st[2] - prev[2]);
+            for i in 0..4 {
+                st[i] = prev[i] + t * (st[i] - prev[i]);
+            }
+            break;
+        }
+        if !st.iter().all(|v| v.is_finite()) || 1.0 / b + st[1] / lc2 <= 0.0 {
+            return None;
+        }
+    }
+    (st[2] >= theta - 1e-9).then(|| (st[0], st[1], st[3] + 2.0 * st[0] * st[1]))
+}
+
+/// Sessile drop (CASES.md): the cap of the same area and the wall's angle; with gravity
+/// towards the wall, the Young-Laplace shape of that area. Angle errors are in degrees
+/// (absolute); width, height and area errors relative.
+pub fn sessile_drop(sim: &Simulation, r: &Record) -> CaseValues {
+    let scene = sim.scene();
+    let d = sim.domain;
+    let mut cv = CaseValues::default();
+    let Some(crate::scene::Region {
+        shape: crate::scene::Shape::Circle { center, radius },
+        ..
+    }) = first_region(sim, |s| matches!(s, crate::scene::Shape::Circle { .. }))
+    else {
+        return cv;
+    };
+    let (center, radius) = ([center[0], center[1]], *radius);
+    // The wall the circle crosses (or nearest): signed distance from the centre into the box.
+    let dist = [
+        center[0] - d.min[0],
+        d.max[0] - center[0],
+        center[1] - d.min[1],
+        d.max[1] - center[1],
+    ];
+    let side = (0..4)
+        .min_by(|&a, &b| dist[a].total_cmp(&dist[b]))
+        .unwrap_or(2);
+    let c = dist[side].clamp(-radius, radius);
+    let area = radius * radius * (-c / radius).acos() + c * (radius * radius - c * c).sqrt();
+    let theta_deg = angle_of_side(scene, side);
+    let theta = theta_deg.to_radians();
+    let sigma = scene.sigma().unwrap_or(0.0);
+    let cap_r = (area / (theta - theta.sin() * theta.cos())).sqrt();
+    let (mut width, mut height) = (2.0 * cap_r * theta.sin(), cap_r * (1.0 - theta.cos()));
+    // Gravity towards the wall: the Young-Laplace shape of the same area.
+    let inward = [[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]][side];
+    if let Some(g) = scene.gravity_vector() {
+        let gn = g[0] * inward[0] + g[1] * inward[1];
+        let rho_l = scene.phases.get(1).map(|p| p.density).unwrap_or(0.0);
+        let rho_g = scene.phases[0].density;
+        let drho = rho_l - rho_g;
+        if gn != 0.0 && drho != 0.0 && sigma > 0.0 {
+            let lc2 = sigma / (drho * gn);
+            // Bisection on log b: the area grows with the apex radius b.
+            let (mut lo, mut hi) = ((cap_r * 1e-3).ln(), (cap_r * 1e4).ln());
+            let mut best = None;
+            for _ in 0..80 {
+                let mid = 0.5 * (lo + hi);
+                match young_laplace(mid.exp(), lc2, theta) {
+                    Some((x, y, a)) => {
+                        best = Some((x, y));
+                        if a > area {
+                            hi = mid;
+                        } else {
+                            lo = mid;
+                        }
+                    }
+                    None => hi = mid,
+                }
+            }
+            if let Some((x, y)) = best {
+                width = 2.0 * x;
+                height = y;
+            }
+        }
+    }
+    let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
+    let (al, ar) = (get("contact_angle_left"), get("contact_angle_right"));
+    cv.analytic.push("contact_angle", theta_deg);
+    cv.analytic.push("base_width", width);
+    cv.analytic.push("height", height);
+    cv.analytic.push("liquid_area", area);
+    if scene.gravity_vector().is_none() {
+        cv.analytic.push("pressure_jump", sigma / cap_r);
+    }
+    cv.errors.push("contact_angle_left", al - theta_deg);
+    cv.errors.push("contact_angle_right", ar - theta_deg);
+    cv.errors.push(
+        "contact_angle_height_width",
+        get("contact_angle_height_width") - theta_deg,
+    );
+    cv.errors
+        .push("base_width", get("base_width") / width - 1.0);
+    cv.errors.push("height", get("height") / height - 1.0);
+    cv.errors
+        .push("liquid_area", get("liquid_area_contour") / area - 1.0);
+    cv
+}
+
+/// Container (CASES.md, no gravity): both side walls at theta; meniscus depth (contact height
+/// minus centre height) d = W (1 - sin theta) / (2 cos theta). Angle errors in degrees, the
+/// depth error as a fraction of W (the measure).
+pub fn container(sim: &Simulation, r: &Record) -> CaseValues {
+    let scene = sim.scene();
+    let d = sim.domain;
+    let mut cv = CaseValues::default();
+    let w = d.max[0] - d.min[0];
+    let theta_deg = 0.5 * (angle_of_side(scene, 0) + angle_of_side(scene, 1));
+    let theta = theta_deg.to_radians();
+    let depth = w * (1.0 - theta.sin()) / (2.0 * theta.cos());
+    let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
+    let measured = 0.5 * (get("contact_left") + get("contact_right")) - get("height");
+    cv.measured.push("meniscus_depth", measured);
+    cv.analytic.push("contact_angle", theta_deg);
+    cv.analytic.push("meniscus_depth", depth);
+    if let Some(sigma) = scene.sigma() {
+        cv.analytic
+            .push("pressure_jump", 2.0 * sigma * theta.cos() / w);
+    }
+    cv.errors
+        .push("contact_angle_left", get("contact_angle_left") - theta_deg);
+    cv.errors.push(
+        "contact_angle_right",
+        get("contact_angle_right") - theta_deg,
+    );
+    cv.errors.push("meniscus_depth", (measured - depth) / w);
+    cv
+}

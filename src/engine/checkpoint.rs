@@ -258,6 +258,7 @@ pub fn restore_with_limits(
             merged: r.u64()? as usize,
         },
         fallbacks: r.u64()? as usize,
+        walls: Default::default(),
     };
     sim.totals = Totals {
         pressure_iterations: r.u64()?,

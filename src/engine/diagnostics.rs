@@ -112,6 +112,8 @@ pub fn record(sim: &mut Simulation) -> (Record, CaseValues) {
         Some(Case::SquareDrop) => cases::square_drop(sim, &r),
         Some(Case::OscillatingDrop) => cases::oscillating_drop(sim, &r),
         Some(Case::RayleighTaylor) => cases::rayleigh_taylor(sim),
+        Some(Case::SessileDrop) => cases::sessile_drop(sim, &r),
+        Some(Case::Container) => cases::container(sim, &r),
         None => CaseValues::default(),
     };
     for (k, v) in &cv.measured.values {
@@ -217,6 +219,7 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         f64::NAN
     };
     let pts = zero_crossings(sim);
+    let (mut container_axis, mut wall_side): (Option<usize>, Option<usize>) = (None, None);
     // Contact angles on the first wall the liquid touches (within 1.5 dx), METHOD.md 8.
     let dx = sim.dx;
     let dom = sim.domain;
@@ -244,9 +247,27 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
     // A fixed set of columns in every record of a scene with walls (NaN when not measurable:
     // no wall touched, or too few interface points), so the CSV keeps one header.
     if sides.iter().any(|(_, b)| b.is_wall()) {
-        let hit = sides.iter().find(|(k, b)| b.is_wall() && touches(*k));
-        let c =
-            hit.and_then(|(side, _)| wall_contact(sim, &pts, *side, 2.0 * h).map(|c| (*side, c)));
+        let wet: Vec<usize> = sides
+            .iter()
+            .filter(|(k, b)| b.is_wall() && touches(*k))
+            .map(|(k, _)| *k)
+            .collect();
+        // A liquid spanning two opposite walls is a meniscus between them (a container);
+        // otherwise a drop on the first wall it touches.
+        let container = [(0usize, 1usize), (2, 3)]
+            .into_iter()
+            .find(|(a, b)| wet.contains(a) && wet.contains(b));
+        container_axis = container.map(|(a, _)| a / 2);
+        wall_side = match container {
+            Some(_) => None,
+            None => wet.first().copied(),
+        };
+        let c = match container {
+            Some((a, _)) => container_contact(sim, &pts, a / 2, 2.0 * h).map(|c| (a, c)),
+            None => wet
+                .first()
+                .and_then(|&side| wall_contact(sim, &pts, side, 2.0 * h).map(|c| (side, c))),
+        };
         let nan = f64::NAN;
         let (side, c) = match c {
             Some((s, c)) => (s as f64, c),
@@ -272,7 +293,29 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         r.push("base_width", c.base_width);
         r.push("height", c.height);
     }
-    let (area_c, _) = contour_area(&pts);
+    // A drop on a wall: close its contour along the wall (the crossings stop about a spacing
+    // above it), by the projections on the wall of the crossings within 2 dx of it. A liquid
+    // between two opposite walls (a container) has no closed contour: its area is the
+    // particles'.
+    let area_c = match (&wall_side, container_axis) {
+        (_, Some(_)) => f64::NAN,
+        (Some(side), None) => {
+            let mut closed = pts.clone();
+            for p in &pts {
+                let q = match side {
+                    0 => [dom.min[0], p[1]],
+                    1 => [dom.max[0], p[1]],
+                    2 => [p[0], dom.min[1]],
+                    _ => [p[0], dom.max[1]],
+                };
+                if (p[0] - q[0]).abs() + (p[1] - q[1]).abs() < 2.0 * dx {
+                    closed.push(q);
+                }
+            }
+            contour_area(&closed).0
+        }
+        (None, None) => contour_area(&pts).0,
+    };
     let (mut xmin, mut xmax, mut ymin, mut ymax) = (
         f64::INFINITY,
         f64::NEG_INFINITY,
@@ -413,5 +456,87 @@ pub fn wall_contact(
         contact_right: tr,
         base_width: w,
         height,
+    })
+}
+
+/// The meniscus between the two walls normal to `axis` (0: walls x_min and x_max; 1: y_min and
+/// y_max) from a circle fit of the interface points more than `skip` from both walls
+/// (CASES.md, container). In the returned contact: `angle_left`/`angle_right` at the min/max
+/// wall (degrees, inside the liquid), `contact_left`/`contact_right` the contact heights (the
+/// circle at each wall, along the wall), `base_width` the gap, `height` the level at mid-gap,
+/// `angle_height_width` NaN.
+pub fn container_contact(
+    sim: &Simulation,
+    pts: &[[f64; 2]],
+    axis: usize,
+    skip: f64,
+) -> Option<WallContact> {
+    let d = &sim.domain;
+    let (lo, hi) = (d.min[axis], d.max[axis]);
+    let other = 1 - axis;
+    // (u across the gap, l along the walls).
+    let ul: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|p| [p[axis], p[other]])
+        .filter(|q| q[0] > lo + skip && q[0] < hi - skip)
+        .collect();
+    if ul.len() < 6 {
+        return None;
+    }
+    let (c, r) = fit_circle(&ul)?;
+    // The branch of the circle through the data, and which side of the interface is liquid.
+    let lmean = ul.iter().map(|q| q[1]).sum::<f64>() / ul.len() as f64;
+    let up = if lmean >= c[1] { 1.0 } else { -1.0 };
+    let level = |u: f64| -> f64 {
+        let h2 = r * r - (u - c[0]).powi(2);
+        if h2 >= 0.0 {
+            c[1] + up * h2.sqrt()
+        } else {
+            f64::NAN
+        }
+    };
+    // Liquid side along the walls: the mean phase of the particles just below/above the middle.
+    let mid = 0.5 * (lo + hi);
+    let lm = level(mid);
+    let probe = |sgn: f64| -> f64 {
+        let (mut s, mut n) = (0.0, 0.0);
+        for i in sim.parts.n_wall..sim.parts.len() {
+            let x = sim.parts.x[i];
+            let (u, l) = (x[axis], x[other]);
+            if (u - mid).abs() < 2.0 * sim.dx
+                && sgn * (l - lm) > sim.dx
+                && sgn * (l - lm) < 4.0 * sim.dx
+            {
+                s += if sim.parts.phase[i] != 0 { 1.0 } else { 0.0 };
+                n += 1.0;
+            }
+        }
+        if n > 0.0 {
+            s / n
+        } else {
+            f64::NAN
+        }
+    };
+    // +1 when the liquid lies towards larger l (above the interface in a y-axis box).
+    let liquid_up = if probe(1.0) > probe(-1.0) { 1.0 } else { -1.0 };
+    // Angle inside the liquid at each wall: the interface normal into the liquid n against the
+    // wall normal n_w (into the wall), cos(theta) = n . n_w.
+    let angle_at = |u: f64, nw_u: f64| -> f64 {
+        let l = level(u);
+        // Unit normal of the circle at (u, l), pointing away from the centre.
+        let g = [(u - c[0]) / r, (l - c[1]) / r];
+        // Into the liquid: away from the centre when the liquid is on the far side of the arc.
+        let s = if liquid_up * up > 0.0 { 1.0 } else { -1.0 };
+        let n = [s * g[0], s * g[1]];
+        (n[0] * nw_u).clamp(-1.0, 1.0).acos().to_degrees()
+    };
+    Some(WallContact {
+        angle_left: angle_at(lo, -1.0),
+        angle_right: angle_at(hi, 1.0),
+        angle_height_width: f64::NAN,
+        contact_left: level(lo),
+        contact_right: level(hi),
+        base_width: hi - lo,
+        height: lm,
     })
 }

@@ -18,6 +18,7 @@ pub mod sparse;
 pub mod surface_tension;
 pub mod timestep;
 pub mod viscous;
+pub mod wetting;
 
 pub use simulation::{Simulation, StepInfo};
 

@@ -84,15 +84,35 @@ pub struct Summary {
     pub pressure_scheme: &'static str,
     /// Solver totals.
     pub solver: serde_json::Value,
-    /// Final diagnostics.
-    #[serde(rename = "final")]
+    /// Final diagnostics; with contact angles, also `contact_angle_deg` = {left, right}.
+    #[serde(rename = "final", serialize_with = "serialize_final")]
     pub final_: Record,
     /// Exact values of a validation case.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub analytic: Option<Record>,
-    /// Relative errors against them.
+    /// Errors against them: relative, except contact angles (degrees, measured minus exact)
+    /// and a container's meniscus depth (a fraction of the box width).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub errors: Option<Record>,
+}
+
+/// The final record's numbers, plus the circle-fit contact angles grouped as
+/// `contact_angle_deg: {left, right}` when the record has them.
+fn serialize_final<S: serde::Serializer>(r: &Record, s: S) -> Result<S::Ok, S::Error> {
+    use serde::ser::SerializeMap;
+    let num = |v: f64| v.is_finite().then_some(v);
+    let angles = (r.get("contact_angle_left"), r.get("contact_angle_right"));
+    let mut m = s.serialize_map(None)?;
+    for (k, v) in &r.values {
+        m.serialize_entry(k, &num(*v))?;
+    }
+    if let (Some(l), Some(rt)) = angles {
+        let mut o = serde_json::Map::new();
+        o.insert("left".into(), serde_json::json!(num(l)));
+        o.insert("right".into(), serde_json::json!(num(rt)));
+        m.serialize_entry("contact_angle_deg", &o)?;
+    }
+    m.end()
 }
 
 /// CPU seconds of this process (Linux /proc; None elsewhere).

@@ -22,6 +22,7 @@ use super::sparse::Csr;
 use super::surface_tension::{Curvature, Interface};
 use super::timestep::{choose_dt, DtLimit};
 use super::viscous::{Viscous, ViscousInput};
+use super::wetting::{Placement, Wetting};
 use super::EngineError;
 
 /// Names of the pipeline stages.
@@ -71,6 +72,8 @@ pub struct StepInfo {
     pub managed: ManagementStats,
     /// Fluid particles whose fit fell back to first order.
     pub fallbacks: usize,
+    /// Wall treatment of the step (contact-angle constraints, slipping wall particles).
+    pub walls: super::wetting::WallStats,
 }
 
 /// Running totals.
@@ -151,6 +154,7 @@ pub struct Simulation {
     pb: Vec<f64>,
     psol: Vec<f64>,
     viscous: Option<Viscous>,
+    wetting: Option<Wetting>,
 }
 
 impl Simulation {
@@ -207,6 +211,7 @@ impl Simulation {
             PressureScheme::Classic => Box::new(Classic),
         };
         let nst = stages.len();
+        let wetting = (multiphase && walls).then(|| wetting_of(scene, &parts));
         Self {
             scene: scene.clone(),
             domain,
@@ -251,6 +256,7 @@ impl Simulation {
             pb: Vec::new(),
             psol: Vec::new(),
             viscous: viscous_on.then(|| Viscous::new(tol)),
+            wetting,
         }
     }
 
@@ -444,6 +450,7 @@ impl Simulation {
         );
         info.dt = dt;
         info.limiter = limiter;
+        info.walls = self.update_walls();
         // Velocity projectors.
         self.projector.resize(n, [1.0, 0.0, 0.0, 1.0]);
         self.fill_projectors();
@@ -621,6 +628,19 @@ impl Simulation {
                 self.multiphase,
             );
         }
+        if nw > 0 {
+            // A fluid particle never comes closer than a quarter spacing to a wall: where the
+            // flow runs into a wall (a spreading drop's stagnation point, free slip at a contact
+            // line) the explicit position update would otherwise step particles through it.
+            let gap = 0.25 * self.dx;
+            self.parts.x[nw..].par_iter_mut().for_each(|p| {
+                for k in 0..2 {
+                    if !dom.periodic[k] {
+                        p[k] = p[k].clamp(dom.min[k] + gap, dom.max[k] - gap);
+                    }
+                }
+            });
+        }
         if let Some(k) = self.stages.iter().position(|s| *s == stage::MOTION) {
             self.stage_seconds[k] += t0.elapsed().as_secs_f64();
         }
@@ -660,9 +680,6 @@ impl Simulation {
     /// rest to round-off, where plain rho g leaves a current (the LS gradient of a pressure cannot
     /// equal a smeared rho g everywhere). Offsets only: periodic sides need no special case.
     fn body_force(&mut self) {
-        if self.multiphase && self.parts.n_wall > 0 {
-            self.extrapolate_phi_to_walls();
-        }
         self.gravity_force();
         if let Some(sigma) = self.sigma {
             let t0 = Instant::now();
@@ -745,29 +762,18 @@ impl Simulation {
         });
     }
 
-    /// phi at wall particles: a first-order least-squares fit over the fluid neighbours (exact
-    /// for a flat interface), so wall rows see the same level set as the fluid.
-    fn extrapolate_phi_to_walls(&mut self) {
-        let nw = self.parts.n_wall;
-        let h = self.h;
-        for i in 0..nw {
-            let mut m = nalgebra::Matrix3::<f64>::zeros();
-            let mut r = nalgebra::Vector3::<f64>::zeros();
-            for e in self.nb.range(i) {
-                let j = self.nb.index[e] as usize;
-                if j < nw {
-                    continue;
-                }
-                let d = [self.nb.offset[e][0] / h, self.nb.offset[e][1] / h];
-                let p = nalgebra::Vector3::new(1.0, d[0], d[1]);
-                let w = self.st.weight[e];
-                m += w * p * p.transpose();
-                r += w * self.parts.phi[j] * p;
-            }
-            if let Some(ch) = m.cholesky() {
-                self.parts.phi[i] = ch.solve(&r)[0];
-            }
+    /// phi at the wall particles with the contact-angle condition, and the walls' velocity
+    /// conditions for the step (free slip around a contact line), METHOD.md 6a.
+    fn update_walls(&mut self) -> super::wetting::WallStats {
+        let Some(w) = self.wetting.as_mut() else {
+            return Default::default();
+        };
+        let t0 = Instant::now();
+        let stats = w.apply(&mut self.parts, &self.nb, self.h);
+        if let Some(k) = self.stages.iter().position(|s| *s == stage::WALLS) {
+            self.stage_seconds[k] += t0.elapsed().as_secs_f64();
         }
+        stats
     }
 
     /// The pressure that balances the body force at t = 0: the projection of S g,
@@ -775,6 +781,7 @@ impl Simulation {
     /// starts (and stays) at rest instead of settling through a transient.
     fn initial_pressure(&mut self) -> Result<(), EngineError> {
         let n = self.parts.len();
+        self.update_walls();
         self.body_force();
         self.projector.resize(n, [1.0, 0.0, 0.0, 1.0]);
         self.fill_projectors();
@@ -872,4 +879,58 @@ impl Simulation {
     pub fn divergence(&self) -> &[f64] {
         &self.div
     }
+}
+
+/// The wall treatment of a multiphase scene with walls: contact angles per side (90 where
+/// absent), the wetting phase's side of phi, the scheme, and the scene's wall conditions.
+fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
+    use crate::scene::{Boundary, Slip, WettingScheme};
+    let b = &scene.boundaries;
+    let sides = [&b.x_min, &b.x_max, &b.y_min, &b.y_max];
+    let angle = |bd: &Boundary| match bd {
+        Boundary::Wall {
+            contact_angle_deg: Some(t),
+            ..
+        } => *t,
+        _ => 90.0,
+    };
+    let slip = |bd: &Boundary| match bd {
+        Boundary::Wall { slip, .. } => *slip,
+        Boundary::Periodic => Slip::NoSlip,
+    };
+    let angles = [
+        angle(sides[0]),
+        angle(sides[1]),
+        angle(sides[2]),
+        angle(sides[3]),
+    ];
+    // phi > 0 in the non-background phases; the wetting phase defaults to phases[1].
+    let positive = match &scene.wetting_phase {
+        Some(name) => scene
+            .phases
+            .iter()
+            .position(|p| &p.name == name)
+            .is_none_or(|k| k != 0),
+        None => true,
+    };
+    let placement = match scene.scheme.wetting {
+        WettingScheme::ContactPoint => Placement::ContactPoint,
+        WettingScheme::WallParticle => Placement::WallParticle,
+    };
+    let base: Vec<WallBc> = (0..parts.n_wall)
+        .map(|i| match super::wetting::side_of(parts.wall_normal[i]) {
+            None => WallBc::Corner,
+            Some(k) => match slip(sides[k]) {
+                Slip::NoSlip => WallBc::NoSlip,
+                Slip::FreeSlip => WallBc::FreeSlip,
+            },
+        })
+        .collect();
+    Wetting::new(
+        angles,
+        positive,
+        placement,
+        scene.scheme.contact_line_slip,
+        base,
+    )
 }

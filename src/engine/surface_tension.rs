@@ -142,6 +142,36 @@ impl Interface {
                 });
             }
         }
+        // Wall particles near the interface: the kernel mean of the fluid neighbours' curvature
+        // (METHOD.md 6a: 2-3x better than a one-sided Hessian on the wall), so the wall rows'
+        // Neumann data n_w . F_s carry the same force as the fluid next to them.
+        if nw > 0 {
+            let phi = &parts.phi;
+            let kap = &self.kappa;
+            let wall: Vec<f64> = (0..nw)
+                .into_par_iter()
+                .map(|i| {
+                    if phi[i].abs() >= band {
+                        return 0.0;
+                    }
+                    let (mut s, mut w) = (0.0, 0.0);
+                    for e in nb.range(i) {
+                        let j = nb.index[e] as usize;
+                        if j < nw || kap[j] == 0.0 {
+                            continue;
+                        }
+                        s += st.weight[e] * kap[j];
+                        w += st.weight[e];
+                    }
+                    if w > 0.0 {
+                        s / w
+                    } else {
+                        0.0
+                    }
+                })
+                .collect();
+            self.kappa[..nw].copy_from_slice(&wall);
+        }
         // The deviation of |grad phi| from 1 in the band (re-initialisation trigger).
         let phi = &parts.phi;
         self.phi_gradient_deviation = (nw..n)

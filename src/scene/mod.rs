@@ -351,6 +351,29 @@ pub struct Scheme {
     /// Form of the implicit viscous predictor (METHOD.md 3, 4).
     #[serde(default)]
     pub viscous: ViscousForm,
+    /// Where the contact-angle condition on phi is imposed (METHOD.md 6a).
+    #[serde(default)]
+    pub wetting: WettingScheme,
+    /// Half-width, in units of h, of the free-slip zone around a contact line on no-slip walls
+    /// (METHOD.md 6a: a no-slip wall pins the line); 0 pins it.
+    #[serde(default = "default_contact_line_slip")]
+    pub contact_line_slip: f64,
+}
+
+fn default_contact_line_slip() -> f64 {
+    2.0
+}
+
+/// Placement of the contact-angle condition m . grad phi = 0 (METHOD.md 6a).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum WettingScheme {
+    /// At the contact point of a cubic fit of phi at each wall particle (converges).
+    #[default]
+    ContactPoint,
+    /// At every wall particle near the interface (classical wall adhesion; does not converge
+    /// near the contact line for theta != 90).
+    WallParticle,
 }
 
 /// How the constrained-least-squares viscous rows are applied.
@@ -386,6 +409,8 @@ impl Default for Scheme {
             shifting: default_shifting(),
             reinit_threshold: default_reinit(),
             viscous: ViscousForm::default(),
+            wetting: WettingScheme::default(),
+            contact_line_slip: default_contact_line_slip(),
         }
     }
 }
@@ -431,6 +456,15 @@ pub enum Case {
     /// Linear Rayleigh-Taylor growth of the interface mode of the first wave region:
     /// s^2 = A g k - sigma k^3 / (rho_h + rho_l) (a stable mode when s^2 < 0).
     RayleighTaylor,
+    /// A drop (the first circle region, clipped by the wall it crosses) relaxing on that wall to
+    /// the cap of its contact angle: R = sqrt(A / (theta - sin theta cos theta)),
+    /// w = 2 R sin theta, H = R (1 - cos theta); with gravity towards the wall, the
+    /// Young-Laplace shape of the same area (CASES.md).
+    SessileDrop,
+    /// Liquid filling the lower part of the box (the first rectangle region) between two walls
+    /// with the same angle: meniscus depth d = W (1 - sin theta) / (2 cos theta), jump
+    /// 2 sigma cos theta / W (CASES.md, no gravity).
+    Container,
     /// Mode-2 oscillation of a drop of radius R (the first circle or ellipse region, mean
     /// radius): omega^2 = 6 sigma / (R^3 (rho_i + rho_o)).
     OscillatingDrop,

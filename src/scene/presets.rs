@@ -422,6 +422,141 @@ fn presets() -> Vec<Preset> {
                 })
             },
         },
+        Preset {
+            info: || {
+                PresetInfo {
+                name: "sessile-drop",
+                description: "A drop on a wall relaxing to its contact angle: a cap of the same area (no gravity), or the Young-Laplace shape (bond > 0)",
+                params: vec![
+                    p("theta", 60.0, 1.0, 179.0, "contact angle of the wall (deg, inside the drop)"),
+                    p("initial_angle", 90.0, 10.0, 170.0, "angle of the initial cap (deg); 90 is a half-disc"),
+                    p("radius", 1.0, 1e-6, 1e3, "radius R0 of the half-disc of the same area (m)"),
+                    p("resolution", 12.0, 4.0, 200.0, "R0 / dx"),
+                    p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
+                    p("density_in", 1.0, 1e-3, 1e5, "drop density (kg/m^3)"),
+                    p("density_out", 1.0, 1e-3, 1e5, "outer density (kg/m^3)"),
+                    p("viscosity_in", 0.2, 1e-8, 1e3, "drop viscosity (Pa s)"),
+                    p("viscosity_out", 0.2, 1e-8, 1e3, "outer viscosity (Pa s)"),
+                    p("bond", 0.0, 0.0, 100.0, "Bond number (rho_in - rho_out) g R0^2 / sigma, gravity towards the wall"),
+                    p("side", 2.0, 0.0, 3.0, "wall: 0 x_min, 1 x_max, 2 y_min (floor), 3 y_max (ceiling)"),
+                    p("end_times", 20.0, 0.1, 1e4, "end time in units of max(mu_in R0 / sigma, sqrt(rho_in R0^3 / sigma))"),
+                ],
+            }
+            },
+            build: |a| {
+                let r0 = a["radius"];
+                let area = 0.5 * std::f64::consts::PI * r0 * r0;
+                let cap = |deg: f64| {
+                    let t = deg.to_radians();
+                    let r = (area / (t - t.sin() * t.cos())).sqrt();
+                    (r, t)
+                };
+                let (rf, tf) = cap(a["theta"]);
+                let (w_f, h_f) = (2.0 * rf * tf.sin(), rf * (1.0 - tf.cos()));
+                let (ri, ti) = cap(a["initial_angle"]);
+                let (w_i, h_i) = (
+                    2.0 * ri
+                        * ti.sin().max(if ti > std::f64::consts::FRAC_PI_2 {
+                            1.0
+                        } else {
+                            0.0
+                        }),
+                    ri * (1.0 - ti.cos()),
+                );
+                // Along the wall: the wider of the start and the end, plus R0 each side; away
+                // from it: the taller plus 1.2 R0.
+                let along = w_f.max(w_i).max(2.0 * r0) + 2.0 * r0;
+                let normal = h_f.max(h_i).max(r0) + 1.2 * r0;
+                let side = a["side"].round() as usize;
+                // The circle's centre sits -R cos(theta0) from the wall, mid-wall.
+                let off = -ri * ti.cos();
+                let (lx, ly, center) = match side {
+                    0 => (normal, along, [off, 0.5 * along]),
+                    1 => (normal, along, [normal - off, 0.5 * along]),
+                    3 => (along, normal, [0.5 * along, normal - off]),
+                    _ => (along, normal, [0.5 * along, off]),
+                };
+                let sigma = a["sigma"];
+                let (rho_in, rho_out) = (a["density_in"], a["density_out"]);
+                let t_ref =
+                    (a["viscosity_in"] * r0 / sigma).max((rho_in * r0.powi(3) / sigma).sqrt());
+                let end = a["end_times"] * t_ref;
+                let drho = (rho_in - rho_out).abs().max(1e-12);
+                let g = a["bond"] * sigma / (drho * r0 * r0);
+                let inward = [[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]][side.min(3)];
+                let names = ["x_min", "x_max", "y_min", "y_max"];
+                let mut bounds = serde_json::Map::new();
+                for (k, nm) in names.iter().enumerate() {
+                    let b = if k == side {
+                        json!({"type": "wall", "contact_angle_deg": a["theta"]})
+                    } else {
+                        json!({"type": "wall"})
+                    };
+                    bounds.insert(nm.to_string(), b);
+                }
+                let mut scene = json!({
+                    "name": "sessile-drop",
+                    "domain": {"min": [0.0, 0.0], "max": [lx, ly]},
+                    "boundaries": bounds,
+                    "spacing": r0 / a["resolution"],
+                    "phases": [{"name": "outer", "density": rho_out, "viscosity": a["viscosity_out"]},
+                               {"name": "drop", "density": rho_in, "viscosity": a["viscosity_in"]}],
+                    "regions": [{"phase": "drop", "shape": {"type": "circle", "center": center, "radius": ri}}],
+                    "surface_tension": sigma,
+                    "time": {"end": end, "cfl": 0.2},
+                    "output": {"interval": end / 40.0},
+                    "jitter": 0.1,
+                    "case": {"type": "sessile_drop"}
+                });
+                if g > 0.0 {
+                    scene["gravity"] = json!([g * inward[0], g * inward[1]]);
+                }
+                scene
+            },
+        },
+        Preset {
+            info: || {
+                PresetInfo {
+                name: "container",
+                description: "Liquid in the lower part of a box whose side walls impose theta: the meniscus becomes a circular arc (no gravity)",
+                params: vec![
+                    p("theta", 60.0, 1.0, 179.0, "contact angle of both side walls (deg, inside the liquid)"),
+                    p("width", 1.0, 1e-6, 1e3, "box width W (m); the box is 1.2 W tall"),
+                    p("fill", 0.45, 0.2, 0.6, "initial liquid level (fraction of the box height)"),
+                    p("resolution", 24.0, 8.0, 400.0, "W / dx"),
+                    p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
+                    p("density_in", 1.0, 1e-3, 1e5, "liquid density (kg/m^3)"),
+                    p("density_out", 1.0, 1e-3, 1e5, "gas density (kg/m^3)"),
+                    p("viscosity_in", 0.2, 1e-8, 1e3, "liquid viscosity (Pa s)"),
+                    p("viscosity_out", 0.2, 1e-8, 1e3, "gas viscosity (Pa s)"),
+                    p("end_times", 20.0, 0.1, 1e4, "end time in units of max(mu_in W / sigma, sqrt(rho_in W^3 / sigma))"),
+                ],
+            }
+            },
+            build: |a| {
+                let w = a["width"];
+                let ly = 1.2 * w;
+                let sigma = a["sigma"];
+                let t_ref = (a["viscosity_in"] * w / sigma)
+                    .max((a["density_in"] * w.powi(3) / sigma).sqrt());
+                let end = a["end_times"] * t_ref;
+                let wall = json!({"type": "wall", "contact_angle_deg": a["theta"]});
+                json!({
+                    "name": "container",
+                    "domain": {"min": [0.0, 0.0], "max": [w, ly]},
+                    "boundaries": {"x_min": wall, "x_max": wall, "y_min": {"type": "wall"}, "y_max": {"type": "wall"}},
+                    "spacing": w / a["resolution"],
+                    "phases": [{"name": "gas", "density": a["density_out"], "viscosity": a["viscosity_out"]},
+                               {"name": "liquid", "density": a["density_in"], "viscosity": a["viscosity_in"]}],
+                    "regions": [{"phase": "liquid", "shape": {"type": "rectangle", "min": [-w, -w], "max": [2.0 * w, a["fill"] * ly]}}],
+                    "surface_tension": sigma,
+                    "time": {"end": end, "cfl": 0.2},
+                    "output": {"interval": end / 40.0},
+                    "jitter": 0.1,
+                    "case": {"type": "container"}
+                })
+            },
+        },
     ]
 }
 

@@ -343,6 +343,15 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
             ),
         );
     }
+    {
+        let w = s.scheme.contact_line_slip;
+        if !w.is_finite() || !(0.0..=10.0).contains(&w) {
+            return err(
+                "scheme.contact_line_slip",
+                format!("must be in [0, 10] (units of h), got {w}"),
+            );
+        }
+    }
     if let Some(tol) = s.scheme.solver_tolerance {
         positive("scheme.solver_tolerance", tol)?;
         if tol > 1e-3 {
@@ -400,6 +409,33 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 }
                 if s.gravity_vector().map(|g| g[1] < 0.0 && g[0] == 0.0) != Some(true) {
                     return err("case", "rayleigh_taylor needs gravity along -y");
+                }
+            }
+            Case::SessileDrop => {
+                if !s
+                    .regions
+                    .iter()
+                    .any(|r| matches!(r.shape, Shape::Circle { .. }))
+                {
+                    return err("case", "sessile_drop needs a region of shape circle");
+                }
+                if !s.is_multiphase() || s.sigma().is_none() {
+                    return err("case", "sessile_drop needs two phases and surface_tension");
+                }
+            }
+            Case::Container => {
+                if !s
+                    .regions
+                    .iter()
+                    .any(|r| matches!(r.shape, Shape::Rectangle { .. }))
+                {
+                    return err("case", "container needs a region of shape rectangle");
+                }
+                if !s.is_multiphase() || s.sigma().is_none() {
+                    return err("case", "container needs two phases and surface_tension");
+                }
+                if !(s.boundaries.x_min.is_wall() && s.boundaries.x_max.is_wall()) {
+                    return err("case", "container needs walls at x_min and x_max");
                 }
             }
             Case::StaticDrop | Case::SquareDrop | Case::OscillatingDrop => {

@@ -86,7 +86,9 @@ fn viscous_forms_at_low_viscosity_and_small_steps() {
         error_of(&s, "decay_rate")
     };
     let (inc, fil) = (run("incremental"), run("filtered"));
-    eprintln!("low-viscosity Taylor-Green decay rate error: incremental {inc:+.3e}, filtered {fil:+.3e}");
+    eprintln!(
+        "low-viscosity Taylor-Green decay rate error: incremental {inc:+.3e}, filtered {fil:+.3e}"
+    );
     assert!(inc.abs() < 0.025, "incremental {inc}");
     assert!(fil > 20.0, "filtered {fil}");
 }

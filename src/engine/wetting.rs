@@ -1,0 +1,327 @@
+//! The static contact angle at walls with the carried level set (METHOD.md 6, 6a).
+//!
+//! With n = grad phi / |grad phi| pointing into the liquid (phi > 0), n_w the unit wall normal
+//! pointing into the wall and t_w the unit wall tangent pointing into the liquid, the zero level
+//! meets the wall at theta (inside the liquid) when
+//!     m . grad phi = 0,   m = sin(theta) n_w - cos(theta) t_w.
+//! The default (`"wetting": "contact_point"`) imposes it where METHOD.md 6a found it converges:
+//! at the contact point x_c. For each wall particle near the interface phi is fitted from the
+//! fluid particles within 1.5 h with a cubic Taylor polynomial P (weighted least squares, the
+//! kernel of METHOD.md 2), x_c is the zero of P along the wall, and the fit is repeated with
+//! m . grad P(x_c) = 0 as an exact constraint (an 11 x 11 KKT system); the wall particle's phi is
+//! P(0). The classical form (`"wetting": "wall_particle"`) imposes the same condition at every
+//! wall particle instead (O(1) curvature errors near the line for theta != 90, kept for the
+//! report). Walls without an angle are neutral (90 deg): a flat interface meets them normally.
+//!
+//! The contact line needs slip to move (METHOD.md 6a: a no-slip wall pins it): wall particles
+//! within `contact_line_slip` h of the zero level are free-slip for the step.
+
+use nalgebra::{DMatrix, DVector};
+
+use super::domain::Vec2;
+use super::least_squares::kernel;
+use super::neighbours::Neighbours;
+use super::particles::{Particles, WallBc};
+
+/// Where the angle condition is imposed.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Placement {
+    /// At the contact point of each wall particle's local fit (METHOD.md 6a, converges).
+    ContactPoint,
+    /// At each wall particle (the classical wall-adhesion placement).
+    WallParticle,
+}
+
+/// Per-step counters of the wall treatment.
+#[derive(Debug, Clone, Copy, Default, PartialEq)]
+pub struct WallStats {
+    /// Wall particles whose phi carries the angle condition.
+    pub constrained: usize,
+    /// Wall particles made free-slip for the step (near the contact line).
+    pub slipping: usize,
+}
+
+/// Contact angles of the four sides and the wall velocity conditions of the scene.
+#[derive(Debug, Clone)]
+pub struct Wetting {
+    /// theta (radians) seen from the phi > 0 side, per side x_min, x_max, y_min, y_max.
+    theta: [f64; 4],
+    placement: Placement,
+    /// Slip half-width around the contact line, in units of h (0: none).
+    slip_width: f64,
+    /// The scene's velocity condition of each wall particle.
+    base_bc: Vec<WallBc>,
+    /// Scratch: gathered fluid particles (index, offset from the wall particle).
+    gather: Vec<(u32, Vec2)>,
+}
+
+/// Cubic Taylor basis at scaled offset d = (x, y) / h: 1, x, y, x^2, xy, y^2, x^3, x^2 y, x y^2, y^3.
+fn basis3(d: Vec2, k: usize) -> [f64; 10] {
+    let (x, y) = (d[0], d[1]);
+    let mut b = [
+        1.0,
+        x,
+        y,
+        x * x,
+        x * y,
+        y * y,
+        x * x * x,
+        x * x * y,
+        x * y * y,
+        y * y * y,
+    ];
+    b[k..].iter_mut().for_each(|v| *v = 0.0);
+    b
+}
+
+/// Gradient of the basis at d (scaled), per component.
+fn basis3_grad(d: Vec2, k: usize) -> ([f64; 10], [f64; 10]) {
+    let (x, y) = (d[0], d[1]);
+    let mut gx = [
+        0.0,
+        1.0,
+        0.0,
+        2.0 * x,
+        y,
+        0.0,
+        3.0 * x * x,
+        2.0 * x * y,
+        y * y,
+        0.0,
+    ];
+    let mut gy = [
+        0.0,
+        0.0,
+        1.0,
+        0.0,
+        x,
+        2.0 * y,
+        0.0,
+        x * x,
+        2.0 * x * y,
+        3.0 * y * y,
+    ];
+    gx[k..].iter_mut().for_each(|v| *v = 0.0);
+    gy[k..].iter_mut().for_each(|v| *v = 0.0);
+    (gx, gy)
+}
+
+fn dot(a: &[f64; 10], b: &[f64; 10]) -> f64 {
+    a.iter().zip(b).map(|(x, y)| x * y).sum()
+}
+
+/// The side (0 x_min, 1 x_max, 2 y_min, 3 y_max) a wall normal belongs to; None for corners.
+pub fn side_of(n: Vec2) -> Option<usize> {
+    if n[0] < -0.9 {
+        Some(0)
+    } else if n[0] > 0.9 {
+        Some(1)
+    } else if n[1] < -0.9 {
+        Some(2)
+    } else if n[1] > 0.9 {
+        Some(3)
+    } else {
+        None
+    }
+}
+
+impl Wetting {
+    /// Angles per side in degrees inside the wetting phase (90 where absent), whether the wetting
+    /// phase is the phi > 0 side, the placement, the slip width (units of h), and the scene's
+    /// wall conditions.
+    pub fn new(
+        angles_deg: [f64; 4],
+        wetting_is_positive: bool,
+        placement: Placement,
+        slip_width: f64,
+        base_bc: Vec<WallBc>,
+    ) -> Self {
+        let theta = angles_deg.map(|a| {
+            let t = a.to_radians();
+            if wetting_is_positive {
+                t
+            } else {
+                std::f64::consts::PI - t
+            }
+        });
+        Self {
+            theta,
+            placement,
+            slip_width,
+            base_bc,
+            gather: Vec::new(),
+        }
+    }
+
+    /// The scene's condition of wall particle i.
+    pub fn base_bc(&self, i: usize) -> WallBc {
+        self.base_bc[i]
+    }
+
+    /// Set phi at the wall particles (first-order extrapolation from the fluid, then the angle
+    /// condition near the interface) and their velocity condition for this step.
+    pub fn apply(&mut self, parts: &mut Particles, nb: &Neighbours, h: f64) -> WallStats {
+        let nw = parts.n_wall;
+        let mut stats = WallStats::default();
+        for i in 0..nw {
+            let first = extrapolate_first_order(parts, nb, i, h);
+            let mut phi = first.unwrap_or(parts.phi[i]);
+            let side = side_of(parts.wall_normal[i]);
+            if let (Some(side), true) = (side, phi.abs() < 2.0 * h) {
+                if let Some(v) = self.constrained_value(parts, nb, i, h, side) {
+                    phi = v;
+                    stats.constrained += 1;
+                }
+            }
+            parts.phi[i] = phi;
+            let base = self.base_bc[i];
+            parts.wall_bc[i] = if base == WallBc::NoSlip
+                && self.slip_width > 0.0
+                && phi.abs() < self.slip_width * h
+            {
+                stats.slipping += 1;
+                WallBc::FreeSlip
+            } else {
+                base
+            };
+        }
+        stats
+    }
+
+    /// phi at wall particle i from the constrained cubic fit, or None without a contact point
+    /// within 1.5 h (or an unusable fit).
+    fn constrained_value(
+        &mut self,
+        parts: &Particles,
+        nb: &Neighbours,
+        i: usize,
+        h: f64,
+        side: usize,
+    ) -> Option<f64> {
+        let nw = parts.n_wall;
+        let reach = 1.5 * h;
+        // Fluid particles within 1.5 h: neighbours and their neighbours.
+        self.gather.clear();
+        for e in nb.range(i) {
+            let j = nb.index[e] as usize;
+            if j < nw {
+                continue;
+            }
+            let o = nb.offset[e];
+            self.gather.push((j as u32, o));
+            for e2 in nb.range(j) {
+                let k = nb.index[e2] as usize;
+                if k < nw {
+                    continue;
+                }
+                let o2 = [o[0] + nb.offset[e2][0], o[1] + nb.offset[e2][1]];
+                if o2[0] * o2[0] + o2[1] * o2[1] <= reach * reach {
+                    self.gather.push((k as u32, o2));
+                }
+            }
+        }
+        self.gather.sort_by_key(|g| g.0);
+        self.gather.dedup_by_key(|g| g.0);
+        // Cubic with enough points, else quadratic.
+        let k = if self.gather.len() >= 16 {
+            10
+        } else if self.gather.len() >= 8 {
+            6
+        } else {
+            return None;
+        };
+        let mut m = DMatrix::<f64>::zeros(k + 1, k + 1);
+        let mut r = DVector::<f64>::zeros(k + 1);
+        for &(j, o) in &self.gather {
+            let d = [o[0] / reach, o[1] / reach];
+            let w = kernel(d[0] * d[0] + d[1] * d[1]);
+            let b = basis3(d, k);
+            let f = parts.phi[j as usize];
+            for a in 0..k {
+                r[a] += w * b[a] * f;
+                for c in 0..k {
+                    m[(a, c)] += w * b[a] * b[c];
+                }
+            }
+        }
+        // Unconstrained fit: the contact point along the wall.
+        let mk = m.view((0, 0), (k, k)).into_owned();
+        let rk = r.rows(0, k).into_owned();
+        let a0 = mk.clone().cholesky()?.solve(&rk);
+        let mut coef = [0.0; 10];
+        coef[..k].copy_from_slice(a0.as_slice());
+        let nrm = parts.wall_normal[i];
+        let tan = [-nrm[1], nrm[0]];
+        let c = match self.placement {
+            Placement::WallParticle => [0.0, 0.0],
+            Placement::ContactPoint => {
+                let mut s = 0.0f64;
+                let mut ok = false;
+                for _ in 0..12 {
+                    let d = [s * tan[0], s * tan[1]];
+                    let v = dot(&coef, &basis3(d, k));
+                    let (gx, gy) = basis3_grad(d, k);
+                    let g = tan[0] * dot(&coef, &gx) + tan[1] * dot(&coef, &gy);
+                    if g.abs() < 1e-12 {
+                        break;
+                    }
+                    let ds = -v / g;
+                    s += ds.clamp(-0.5, 0.5);
+                    if ds.abs() < 1e-10 {
+                        ok = true;
+                        break;
+                    }
+                }
+                if !ok || s.abs() > 1.0 {
+                    return None;
+                }
+                [s * tan[0], s * tan[1]]
+            }
+        };
+        let (gx, gy) = basis3_grad(c, k);
+        let along = tan[0] * dot(&coef, &gx) + tan[1] * dot(&coef, &gy);
+        let tw = if along >= 0.0 {
+            tan
+        } else {
+            [-tan[0], -tan[1]]
+        };
+        let th = self.theta[side];
+        let mv = [
+            th.sin() * nrm[0] - th.cos() * tw[0],
+            th.sin() * nrm[1] - th.cos() * tw[1],
+        ];
+        for a in 0..k {
+            let g = mv[0] * gx[a] + mv[1] * gy[a];
+            m[(a, k)] = g;
+            m[(k, a)] = g;
+        }
+        let sol = m.lu().solve(&r)?;
+        let v = sol[0];
+        v.is_finite().then_some(v)
+    }
+}
+
+/// phi at wall particle i by a first-order weighted fit over its fluid neighbours (exact for a
+/// flat interface); None with too few neighbours.
+pub fn extrapolate_first_order(
+    parts: &Particles,
+    nb: &Neighbours,
+    i: usize,
+    h: f64,
+) -> Option<f64> {
+    let nw = parts.n_wall;
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    let mut r = nalgebra::Vector3::<f64>::zeros();
+    for e in nb.range(i) {
+        let j = nb.index[e] as usize;
+        if j < nw {
+            continue;
+        }
+        let d = [nb.offset[e][0] / h, nb.offset[e][1] / h];
+        let p = nalgebra::Vector3::new(1.0, d[0], d[1]);
+        let w = kernel(d[0] * d[0] + d[1] * d[1]);
+        m += w * p * p.transpose();
+        r += w * parts.phi[j] * p;
+    }
+    m.cholesky().map(|ch| ch.solve(&r)[0])
+}
