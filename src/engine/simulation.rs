@@ -685,10 +685,28 @@ impl Simulation {
             let t0 = Instant::now();
             // Keep phi a signed distance where the curvature is taken (METHOD.md 5b: re-initialise
             // when | |grad phi| - 1 | exceeds 0.15 in the band).
+            {
+                let (dom, reach, nw) = (self.domain, 1.5 * self.h, self.parts.n_wall);
+                let x = &self.parts.x;
+                self.interface.near_wall.clear();
+                self.interface.near_wall.extend((0..x.len()).map(|i| {
+                    i >= nw
+                        && nw > 0
+                        && (0..2).any(|k| {
+                            !dom.periodic[k]
+                                && (x[i][k] - dom.min[k] < reach || dom.max[k] - x[i][k] < reach)
+                        })
+                }));
+            }
             if self.interface.phi_gradient_deviation > self.scene.scheme.reinit_threshold {
                 let band = 3.5 * self.h;
-                let k =
-                    super::surface_tension::reinitialise(&mut self.parts, &self.nb, &self.st, band);
+                let k = super::surface_tension::reinitialise(
+                    &mut self.parts,
+                    &self.nb,
+                    &self.st,
+                    band,
+                    self.h,
+                );
                 self.totals.reinitialised += k as u64;
                 self.totals.reinitialisations += 1;
             }

@@ -36,8 +36,11 @@ pub struct Interface {
     pub grad_colour: Vec<Vec2>,
     /// LS gradient of phi.
     pub grad_phi: Vec<Vec2>,
-    /// max | |grad phi| - 1 | over the band.
+    /// max | |grad phi| - 1 | over the band (away from walls).
     pub phi_gradient_deviation: f64,
+    /// Fluid particles within 1.5 h of a wall (set by the caller each step): left out of the
+    /// re-initialisation and of its trigger.
+    pub near_wall: Vec<bool>,
 }
 
 impl Interface {
@@ -174,8 +177,9 @@ impl Interface {
         }
         // The deviation of |grad phi| from 1 in the band (re-initialisation trigger).
         let phi = &parts.phi;
+        let near_wall = &self.near_wall;
         self.phi_gradient_deviation = (nw..n)
-            .filter(|&i| phi[i].abs() < 2.0 * h)
+            .filter(|&i| phi[i].abs() < 2.0 * h && !near_wall.get(i).copied().unwrap_or(false))
             .map(|i| {
                 let g = self.grad_phi[i];
                 ((g[0] * g[0] + g[1] * g[1]).sqrt() - 1.0).abs()
@@ -196,7 +200,13 @@ impl Interface {
 /// along the neighbour lists) move q onto the zero level, alternating with moves of q along the
 /// level towards the foot of x. Then phi_i = sign(phi_i) |x_i - q|: a sign never changes.
 /// Returns the number of particles re-initialised.
-pub fn reinitialise(parts: &mut Particles, nb: &Neighbours, st: &Stencils, band: f64) -> usize {
+pub fn reinitialise(
+    parts: &mut Particles,
+    nb: &Neighbours,
+    st: &Stencils,
+    band: f64,
+    h: f64,
+) -> usize {
     let n = parts.len();
     let nw = parts.n_wall;
     let phi = parts.phi.clone();
@@ -293,7 +303,16 @@ pub fn reinitialise(parts: &mut Particles, nb: &Neighbours, st: &Stencils, band:
                 }
             }
             let dist = (q[0] * q[0] + q[1] * q[1]).sqrt();
-            if !dist.is_finite() || dist > 2.0 * band || !ok {
+            // The final point must lie on the zero level, and the new distance may correct the
+            // normalised old one, phi / |grad phi|, by at most a quarter (plus a tenth of h
+            // near the level): re-initialisation repairs drift; a larger change is a spurious
+            // zero of an extrapolated model, which would otherwise ratchet phi towards zero
+            // step after step (measured next to walls under a spreading drop).
+            let (j, d) = nearest(i, [x[i][0] + q[0], x[i][1] + q[1]], x[i]);
+            let on_level = eval(j, d).0.abs() < 1e-3 * band;
+            let normalised = phi[i].abs() / g2.sqrt();
+            let small = (dist - normalised).abs() <= 0.25 * normalised + 0.1 * h;
+            if !dist.is_finite() || dist > 2.0 * band || !ok || !on_level || !small {
                 return None;
             }
             Some(if phi[i] >= 0.0 {

@@ -168,9 +168,18 @@ impl Wetting {
             let mut phi = first.unwrap_or(parts.phi[i]);
             let side = side_of(parts.wall_normal[i]);
             if let (Some(side), true) = (side, phi.abs() < 2.0 * h) {
+                // The constrained value must agree with the plain extrapolation in sign and
+                // stay within h of it: a spurious root of the one-sided cubic along the wall
+                // (a contact point that is not there) would otherwise seed a false interface
+                // under the drop.
                 if let Some(v) = self.constrained_value(parts, nb, i, h, side) {
-                    phi = v;
-                    stats.constrained += 1;
+                    let agrees = first.is_none_or(|f| {
+                        (v - f).abs() < h && (f.abs() < 0.25 * h || v.signum() == f.signum())
+                    });
+                    if agrees {
+                        phi = v;
+                        stats.constrained += 1;
+                    }
                 }
             }
             parts.phi[i] = phi;
