@@ -231,14 +231,29 @@ impl Wetting {
         }
         self.gather.sort_by_key(|g| g.0);
         self.gather.dedup_by_key(|g| g.0);
-        // Cubic with enough points, else quadratic.
-        let k = if self.gather.len() >= 16 {
-            10
-        } else if self.gather.len() >= 8 {
-            6
+        // Cubic with enough points; a quadratic when the cubic has too few points or finds no
+        // contact point (a crowded or sparse cloud next to a moving line).
+        let n = self.gather.len();
+        let th = self.theta[side];
+        let nrm = parts.wall_normal[i];
+        let cubic = if n >= 16 {
+            self.fit(parts, reach, 10, nrm, th)
         } else {
-            return None;
+            None
         };
+        cubic.or_else(|| {
+            if n >= 8 {
+                self.fit(parts, reach, 6, nrm, th)
+            } else {
+                None
+            }
+        })
+    }
+
+    /// The constrained fit with `k` basis terms over the gathered points: the unconstrained fit,
+    /// its zero along the wall (Newton from the wall particle, then from the zero of the fit's
+    /// tangent line), and the fit again with m . grad P(x_c) = 0; returns P(0).
+    fn fit(&self, parts: &Particles, reach: f64, k: usize, nrm: Vec2, th: f64) -> Option<f64> {
         let mut m = DMatrix::<f64>::zeros(k + 1, k + 1);
         let mut r = DVector::<f64>::zeros(k + 1);
         for &(j, o) in &self.gather {
@@ -253,37 +268,37 @@ impl Wetting {
                 }
             }
         }
-        // Unconstrained fit: the contact point along the wall.
         let mk = m.view((0, 0), (k, k)).into_owned();
         let rk = r.rows(0, k).into_owned();
-        let a0 = mk.clone().cholesky()?.solve(&rk);
+        let a0 = mk.cholesky()?.solve(&rk);
         let mut coef = [0.0; 10];
         coef[..k].copy_from_slice(a0.as_slice());
-        let nrm = parts.wall_normal[i];
         let tan = [-nrm[1], nrm[0]];
         let c = match self.placement {
             Placement::WallParticle => [0.0, 0.0],
             Placement::ContactPoint => {
-                let mut s = 0.0f64;
-                let mut ok = false;
-                for _ in 0..12 {
-                    let d = [s * tan[0], s * tan[1]];
-                    let v = dot(&coef, &basis3(d, k));
-                    let (gx, gy) = basis3_grad(d, k);
-                    let g = tan[0] * dot(&coef, &gx) + tan[1] * dot(&coef, &gy);
-                    if g.abs() < 1e-12 {
-                        break;
+                let newton = |s0: f64| -> Option<f64> {
+                    let mut s = s0;
+                    for _ in 0..12 {
+                        let d = [s * tan[0], s * tan[1]];
+                        let v = dot(&coef, &basis3(d, k));
+                        let (gx, gy) = basis3_grad(d, k);
+                        let g = tan[0] * dot(&coef, &gx) + tan[1] * dot(&coef, &gy);
+                        if g.abs() < 1e-12 {
+                            return None;
+                        }
+                        let ds = -v / g;
+                        s += ds.clamp(-0.5, 0.5);
+                        if ds.abs() < 1e-10 {
+                            return (s.abs() <= 1.0).then_some(s);
+                        }
                     }
-                    let ds = -v / g;
-                    s += ds.clamp(-0.5, 0.5);
-                    if ds.abs() < 1e-10 {
-                        ok = true;
-                        break;
-                    }
-                }
-                if !ok || s.abs() > 1.0 {
-                    return None;
-                }
+                    None
+                };
+                let (gx0, gy0) = basis3_grad([0.0, 0.0], k);
+                let g0 = tan[0] * dot(&coef, &gx0) + tan[1] * dot(&coef, &gy0);
+                let s1 = if g0.abs() > 1e-12 { -coef[0] / g0 } else { 0.0 };
+                let s = newton(0.0).or_else(|| newton(s1.clamp(-1.0, 1.0)))?;
                 [s * tan[0], s * tan[1]]
             }
         };
@@ -294,7 +309,6 @@ impl Wetting {
         } else {
             [-tan[0], -tan[1]]
         };
-        let th = self.theta[side];
         let mv = [
             th.sin() * nrm[0] - th.cos() * tw[0],
             th.sin() * nrm[1] - th.cos() * tw[1],

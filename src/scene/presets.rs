@@ -481,7 +481,13 @@ fn presets() -> Vec<Preset> {
                 let t_ref =
                     (a["viscosity_in"] * r0 / sigma).max((rho_in * r0.powi(3) / sigma).sqrt());
                 let end = a["end_times"] * t_ref;
-                let drho = (rho_in - rho_out).abs().max(1e-12);
+                // Bond number on the density difference; with equal densities (where gravity
+                // does not shape the drop) on the drop's density.
+                let drho = if rho_in - rho_out > 1e-9 * rho_in {
+                    rho_in - rho_out
+                } else {
+                    rho_in
+                };
                 let g = a["bond"] * sigma / (drho * r0 * r0);
                 let inward = [[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]][side.min(3)];
                 let names = ["x_min", "x_max", "y_min", "y_max"];

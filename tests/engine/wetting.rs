@@ -104,8 +104,8 @@ fn sessile_drop_90_stays_a_half_disc() {
 fn sessile_drop_spreads_from_90_to_60() {
     // The contact line moves from the half-disc to the 60 deg cap. Targets: within 2 deg, width
     // and height within 2 %, area within 1 %, left and right within 1 deg. Measured at
-    // R0/dx = 10: +1.93 / +1.22 deg, height-width +1.44 deg, width -1.5 %, height +1.4 %,
-    // area -0.25 %.
+    // R0/dx = 10: +1.97 / +1.22 deg, height-width +1.46 deg, width -1.5 %, height +1.4 %,
+    // area -0.25 % (another jitter seed: +0.67 / +0.44 deg).
     let s = sessile("60");
     let e = |k| super::support::error_of(&s, k);
     assert!(
@@ -129,9 +129,9 @@ fn sessile_drop_spreads_from_90_to_60() {
 
 #[test]
 fn sessile_drop_dewets_from_90_to_120() {
-    // Targets as at 60 deg; NOT met at R0/dx = 10: measured -5.07 / -2.11 deg (the line
-    // overshoots and the cloud near it clumps, nn_min 0.37 dx), height-width -3.6 deg, width
-    // +5.1 %, height -2.1 %, area -0.24 %. From a 120 deg start the cap stays within
+    // Targets as at 60 deg; NOT met at R0/dx = 10: measured -3.80 / -1.70 deg (the line
+    // overshoots and the cloud near it clumps, nn_min 0.58 dx), height-width -2.9 deg, width
+    // +4.2 %, height -1.6 %, area -0.05 %. From a 120 deg start the cap stays within
     // 0.3 deg. This asserts today's figures.
     let s = sessile("120");
     let e = |k| super::support::error_of(&s, k);
