@@ -483,16 +483,38 @@ pub fn container_contact(
     if ul.len() < 6 {
         return None;
     }
-    let (c, r) = fit_circle(&ul)?;
-    // The branch of the circle through the data, and which side of the interface is liquid.
+    // A circle, or a straight line when the meniscus is flat (the circle fit then fails or
+    // its radius dwarfs the gap).
+    let circle = fit_circle(&ul).filter(|(_, r)| *r < 100.0 * (hi - lo));
+    let line = {
+        let m = ul.len() as f64;
+        let (su, sl) = ul.iter().fold((0.0, 0.0), |a, q| (a.0 + q[0], a.1 + q[1]));
+        let (um, lmn) = (su / m, sl / m);
+        let (mut suu, mut sul) = (0.0, 0.0);
+        for q in &ul {
+            suu += (q[0] - um) * (q[0] - um);
+            sul += (q[0] - um) * (q[1] - lmn);
+        }
+        let b = if suu > 0.0 { sul / suu } else { 0.0 };
+        (lmn - b * um, b)
+    };
     let lmean = ul.iter().map(|q| q[1]).sum::<f64>() / ul.len() as f64;
-    let up = if lmean >= c[1] { 1.0 } else { -1.0 };
+    // The branch of the circle through the data.
+    let up = match circle {
+        Some((c, _)) if lmean < c[1] => -1.0,
+        _ => 1.0,
+    };
     let level = |u: f64| -> f64 {
-        let h2 = r * r - (u - c[0]).powi(2);
-        if h2 >= 0.0 {
-            c[1] + up * h2.sqrt()
-        } else {
-            f64::NAN
+        match circle {
+            Some((c, r)) => {
+                let h2 = r * r - (u - c[0]).powi(2);
+                if h2 >= 0.0 {
+                    c[1] + up * h2.sqrt()
+                } else {
+                    f64::NAN
+                }
+            }
+            None => line.0 + line.1 * u,
         }
     };
     // Liquid side along the walls: the mean phase of the particles just below/above the middle.
@@ -522,12 +544,21 @@ pub fn container_contact(
     // Angle inside the liquid at each wall: the interface normal into the liquid n against the
     // wall normal n_w (into the wall), cos(theta) = n . n_w.
     let angle_at = |u: f64, nw_u: f64| -> f64 {
-        let l = level(u);
-        // Unit normal of the circle at (u, l), pointing away from the centre.
-        let g = [(u - c[0]) / r, (l - c[1]) / r];
-        // Into the liquid: away from the centre when the liquid is on the far side of the arc.
-        let s = if liquid_up * up > 0.0 { 1.0 } else { -1.0 };
-        let n = [s * g[0], s * g[1]];
+        let n = match circle {
+            Some((c, r)) => {
+                let l = level(u);
+                // Unit normal of the circle at (u, l), pointing away from the centre; into the
+                // liquid when the liquid is on the far side of the arc.
+                let g = [(u - c[0]) / r, (l - c[1]) / r];
+                let s = if liquid_up * up > 0.0 { 1.0 } else { -1.0 };
+                [s * g[0], s * g[1]]
+            }
+            None => {
+                // The line's normal towards larger l, flipped towards the liquid.
+                let m = (1.0 + line.1 * line.1).sqrt();
+                [-line.1 / m * liquid_up, liquid_up / m]
+            }
+        };
         (n[0] * nw_u).clamp(-1.0, 1.0).acos().to_degrees()
     };
     Some(WallContact {
