@@ -148,19 +148,7 @@ pub fn taylor_green(sim: &mut Simulation) -> CaseValues {
         .filter(|h| h[1] > 0.0)
         .map(|h| [h[0], h[1].ln()])
         .collect();
-    let rate = if pts.len() >= 2 {
-        let m = pts.len() as f64;
-        let (st, sl) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
-        let (tm, lm) = (st / m, sl / m);
-        let (mut sxy, mut sxx) = (0.0, 0.0);
-        for p in &pts {
-            sxy += (p[0] - tm) * (p[1] - lm);
-            sxx += (p[0] - tm) * (p[0] - tm);
-        }
-        -sxy / sxx
-    } else {
-        f64::NAN
-    };
+    let rate = crate::engine::diagnostics::fit_line(&pts).map_or(f64::NAN, |(_, b)| -b);
     let amp_exact = u0 * (-rate_exact * sim.time).exp();
     let mut cv = CaseValues::default();
     cv.measured.push("amplitude", amp);
@@ -376,25 +364,11 @@ pub fn rayleigh_taylor(sim: &mut Simulation) -> CaseValues {
     cv
 }
 
-/// The contact angle (degrees, inside the wetting phase) of the wall at `side` (0 x_min,
-/// 1 x_max, 2 y_min, 3 y_max) as seen from the non-background phases; 90 for neutral walls.
+/// The contact angle (degrees) of the wall at `side` (0 x_min, 1 x_max, 2 y_min, 3 y_max) as
+/// seen from the non-background phases; 90 for neutral walls.
 fn angle_of_side(scene: &crate::scene::Scene, side: usize) -> f64 {
-    use crate::scene::Boundary;
-    let b = &scene.boundaries;
-    let bd = [&b.x_min, &b.x_max, &b.y_min, &b.y_max][side];
-    let theta = match bd {
-        Boundary::Wall {
-            contact_angle_deg: Some(t),
-            ..
-        } => *t,
-        _ => 90.0,
-    };
-    let background_wets = scene
-        .wetting_phase
-        .as_ref()
-        .and_then(|w| scene.phases.iter().position(|p| &p.name == w))
-        == Some(0);
-    if background_wets {
+    let theta = scene.contact_angle_deg(side);
+    if scene.background_wets() {
         180.0 - theta
     } else {
         theta

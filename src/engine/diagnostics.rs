@@ -350,6 +350,24 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
     }
 }
 
+/// Least-squares line y = a + b x through the points: (a, b), or None with fewer than two
+/// points (b is NaN when every x is the same).
+pub fn fit_line(pts: &[[f64; 2]]) -> Option<(f64, f64)> {
+    if pts.len() < 2 {
+        return None;
+    }
+    let m = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
+    let (xm, ym) = (sx / m, sy / m);
+    let (mut sxy, mut sxx) = (0.0, 0.0);
+    for p in pts {
+        sxy += (p[0] - xm) * (p[1] - ym);
+        sxx += (p[0] - xm) * (p[0] - xm);
+    }
+    let b = sxy / sxx;
+    Some((ym - b * xm, b))
+}
+
 /// Algebraic (Kasa) circle fit: minimises sum (x^2 + y^2 + D x + E y + F)^2; returns
 /// (centre, radius) or None when the points are too few or collinear.
 pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
@@ -486,19 +504,11 @@ pub fn container_contact(
     // A circle, or a straight line when the meniscus is flat (the circle fit then fails or
     // its radius dwarfs the gap).
     let circle = fit_circle(&ul).filter(|(_, r)| *r < 100.0 * (hi - lo));
-    let line = {
-        let m = ul.len() as f64;
-        let (su, sl) = ul.iter().fold((0.0, 0.0), |a, q| (a.0 + q[0], a.1 + q[1]));
-        let (um, lmn) = (su / m, sl / m);
-        let (mut suu, mut sul) = (0.0, 0.0);
-        for q in &ul {
-            suu += (q[0] - um) * (q[0] - um);
-            sul += (q[0] - um) * (q[1] - lmn);
-        }
-        let b = if suu > 0.0 { sul / suu } else { 0.0 };
-        (lmn - b * um, b)
-    };
     let lmean = ul.iter().map(|q| q[1]).sum::<f64>() / ul.len() as f64;
+    let line = match fit_line(&ul) {
+        Some((a, b)) if b.is_finite() => (a, b),
+        _ => (lmean, 0.0),
+    };
     // The branch of the circle through the data.
     let up = match circle {
         Some((c, _)) if lmean < c[1] => -1.0,

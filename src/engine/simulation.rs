@@ -689,14 +689,17 @@ impl Simulation {
                 let (dom, reach, nw) = (self.domain, 1.5 * self.h, self.parts.n_wall);
                 let x = &self.parts.x;
                 self.interface.near_wall.clear();
-                self.interface.near_wall.extend((0..x.len()).map(|i| {
-                    i >= nw
-                        && nw > 0
-                        && (0..2).any(|k| {
-                            !dom.periodic[k]
-                                && (x[i][k] - dom.min[k] < reach || dom.max[k] - x[i][k] < reach)
-                        })
-                }));
+                // Without walls the mask stays empty (read as false).
+                self.interface
+                    .near_wall
+                    .extend((0..x.len()).filter(|_| nw > 0).map(|i| {
+                        i >= nw
+                            && (0..2).any(|k| {
+                                !dom.periodic[k]
+                                    && (x[i][k] - dom.min[k] < reach
+                                        || dom.max[k] - x[i][k] < reach)
+                            })
+                    }));
             }
             if self.interface.phi_gradient_deviation > self.scene.scheme.reinit_threshold {
                 let band = 3.5 * self.h;
@@ -903,34 +906,14 @@ impl Simulation {
 /// absent), the wetting phase's side of phi, the scheme, and the scene's wall conditions.
 fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
     use crate::scene::{Boundary, Slip, WettingScheme};
-    let b = &scene.boundaries;
-    let sides = [&b.x_min, &b.x_max, &b.y_min, &b.y_max];
-    let angle = |bd: &Boundary| match bd {
-        Boundary::Wall {
-            contact_angle_deg: Some(t),
-            ..
-        } => *t,
-        _ => 90.0,
-    };
+    let sides = scene.sides();
     let slip = |bd: &Boundary| match bd {
         Boundary::Wall { slip, .. } => *slip,
         Boundary::Periodic => Slip::NoSlip,
     };
-    let angles = [
-        angle(sides[0]),
-        angle(sides[1]),
-        angle(sides[2]),
-        angle(sides[3]),
-    ];
+    let angles = [0, 1, 2, 3].map(|k| scene.contact_angle_deg(k));
     // phi > 0 in the non-background phases; the wetting phase defaults to phases[1].
-    let positive = match &scene.wetting_phase {
-        Some(name) => scene
-            .phases
-            .iter()
-            .position(|p| &p.name == name)
-            .is_none_or(|k| k != 0),
-        None => true,
-    };
+    let positive = !scene.background_wets();
     let placement = match scene.scheme.wetting {
         WettingScheme::ContactPoint => Placement::ContactPoint,
         WettingScheme::WallParticle => Placement::WallParticle,

@@ -150,30 +150,25 @@ impl Interface {
         // Neumann data n_w . F_s carry the same force as the fluid next to them.
         if nw > 0 {
             let phi = &parts.phi;
-            let kap = &self.kappa;
-            let wall: Vec<f64> = (0..nw)
-                .into_par_iter()
-                .map(|i| {
-                    if phi[i].abs() >= band {
-                        return 0.0;
+            let (walls, fluid) = self.kappa.split_at_mut(nw);
+            walls.par_iter_mut().enumerate().for_each(|(i, k)| {
+                *k = 0.0;
+                if phi[i].abs() >= band {
+                    return;
+                }
+                let (mut s, mut w) = (0.0, 0.0);
+                for e in nb.range(i) {
+                    let j = nb.index[e] as usize;
+                    if j < nw || fluid[j - nw] == 0.0 {
+                        continue;
                     }
-                    let (mut s, mut w) = (0.0, 0.0);
-                    for e in nb.range(i) {
-                        let j = nb.index[e] as usize;
-                        if j < nw || kap[j] == 0.0 {
-                            continue;
-                        }
-                        s += st.weight[e] * kap[j];
-                        w += st.weight[e];
-                    }
-                    if w > 0.0 {
-                        s / w
-                    } else {
-                        0.0
-                    }
-                })
-                .collect();
-            self.kappa[..nw].copy_from_slice(&wall);
+                    s += st.weight[e] * fluid[j - nw];
+                    w += st.weight[e];
+                }
+                if w > 0.0 {
+                    *k = s / w;
+                }
+            });
         }
         // The deviation of |grad phi| from 1 in the band (re-initialisation trigger).
         let phi = &parts.phi;

@@ -145,32 +145,26 @@ impl Viscous {
                 }
             });
         }
+        // Filtered: solve for v* from v^n (the start). Incremental: for dv from 0, then add v^n.
         let mut stats = [SolveStats::default(); 2];
-        if !inp.incremental {
-            for c in 0..2 {
-                let m = if free_slip { c } else { 0 };
-                self.b.clear();
-                self.b
-                    .extend((0..n).map(|i| self.kappa[m][i] * inp.rhs[i][c]));
-                self.x.clear();
-                self.x.extend(inp.parts.v.iter().map(|v| v[c]));
-                stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0)?;
-                for (vs, xi) in vstar.iter_mut().zip(&self.x) {
-                    vs[c] = *xi;
-                }
-            }
-            return Ok(stats);
-        }
         for c in 0..2 {
             let m = if free_slip { c } else { 0 };
+            let rhs = if inp.incremental {
+                &self.explicit
+            } else {
+                inp.rhs
+            };
             self.b.clear();
-            self.b
-                .extend((0..n).map(|i| self.kappa[m][i] * self.explicit[i][c]));
+            self.b.extend((0..n).map(|i| self.kappa[m][i] * rhs[i][c]));
             self.x.clear();
-            self.x.resize(n, 0.0);
+            if inp.incremental {
+                self.x.resize(n, 0.0);
+            } else {
+                self.x.extend(parts.v.iter().map(|v| v[c]));
+            }
             stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0)?;
             for ((vs, xi), v) in vstar.iter_mut().zip(&self.x).zip(&parts.v) {
-                vs[c] = v[c] + *xi;
+                vs[c] = if inp.incremental { v[c] + *xi } else { *xi };
             }
         }
         Ok(stats)

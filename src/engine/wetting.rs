@@ -153,11 +153,6 @@ impl Wetting {
         }
     }
 
-    /// The scene's condition of wall particle i.
-    pub fn base_bc(&self, i: usize) -> WallBc {
-        self.base_bc[i]
-    }
-
     /// Set phi at the wall particles (first-order extrapolation from the fluid, then the angle
     /// condition near the interface) and their velocity condition for this step.
     pub fn apply(&mut self, parts: &mut Particles, nb: &Neighbours, h: f64) -> WallStats {

@@ -471,6 +471,33 @@ pub enum Case {
 }
 
 impl Scene {
+    /// The four sides in the order x_min, x_max, y_min, y_max (the engine's side numbers).
+    pub fn sides(&self) -> [&Boundary; 4] {
+        let b = &self.boundaries;
+        [&b.x_min, &b.x_max, &b.y_min, &b.y_max]
+    }
+
+    /// The static contact angle of side `side` (degrees, inside the wetting phase); 90 for a
+    /// neutral wall or a periodic side.
+    pub fn contact_angle_deg(&self, side: usize) -> f64 {
+        match self.sides()[side] {
+            Boundary::Wall {
+                contact_angle_deg: Some(t),
+                ..
+            } => *t,
+            _ => 90.0,
+        }
+    }
+
+    /// True when the wetting phase is the background phase `phases[0]` (the side where the
+    /// carried phi is negative), so angles seen from the other phases are 180 - theta.
+    pub fn background_wets(&self) -> bool {
+        self.wetting_phase
+            .as_ref()
+            .and_then(|w| self.phases.iter().position(|p| &p.name == w))
+            == Some(0)
+    }
+
     /// Parse JSON text into a scene; errors name the JSON path of the bad field.
     pub fn from_json(text: &str) -> Result<Scene, SceneError> {
         let de = &mut serde_json::Deserializer::from_str(text);
