@@ -6,6 +6,7 @@ use serde::ser::{Serialize, SerializeMap, Serializer};
 use crate::cases;
 use crate::scene::Case;
 
+use super::domain::Vec2;
 use super::simulation::Simulation;
 
 /// One diagnostics record: named numbers in a fixed order (the CSV columns).
@@ -99,6 +100,13 @@ pub fn record(sim: &mut Simulation) -> (Record, CaseValues) {
     );
     r.push("nn_min", nn_min / dx);
     r.push("fit_fallbacks", last.fallbacks as f64);
+    if sim.has_wetting() {
+        // Wall particles near the contact line: wanted, given, and refused the angle condition.
+        r.push("wall_candidates", last.walls.candidates as f64);
+        r.push("wall_constrained", last.walls.constrained as f64);
+        r.push("wall_rejected", last.walls.rejected as f64);
+        r.push("wall_slipping", last.walls.slipping as f64);
+    }
     r.push("filled", sim.totals.filled as f64);
     r.push("merged", sim.totals.merged as f64);
     if sim.is_multiphase() {
@@ -219,7 +227,10 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         f64::NAN
     };
     let pts = zero_crossings(sim);
+    let normals = interface_normals(sim, h);
     let (mut container_axis, mut wall_side): (Option<usize>, Option<usize>) = (None, None);
+    // The contact points of a drop on a wall (world coordinates), to close its contour.
+    let mut contact_points: Vec<[f64; 2]> = Vec::new();
     // Contact angles on the first wall the liquid touches (within 1.5 dx), METHOD.md 8.
     let dx = sim.dx;
     let dom = sim.domain;
@@ -263,10 +274,10 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
             None => wet.first().copied(),
         };
         let c = match container {
-            Some((a, _)) => container_contact(sim, &pts, a / 2, 2.0 * h).map(|c| (a, c)),
-            None => wet
-                .first()
-                .and_then(|&side| wall_contact(sim, &pts, side, 2.0 * h).map(|c| (side, c))),
+            Some((a, _)) => container_contact(sim, &pts, &normals, a / 2, 2.0 * h).map(|c| (a, c)),
+            None => wet.first().and_then(|&side| {
+                wall_contact(sim, &pts, &normals, side, 2.0 * h).map(|c| (side, c))
+            }),
         };
         let nan = f64::NAN;
         let (side, c) = match c {
@@ -277,6 +288,8 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
                     angle_left: nan,
                     angle_right: nan,
                     angle_height_width: nan,
+                    angle_local_left: nan,
+                    angle_local_right: nan,
                     contact_left: nan,
                     contact_right: nan,
                     base_width: nan,
@@ -284,24 +297,41 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
                 },
             ),
         };
+        if let Some(ws) = wall_side {
+            for t in [c.contact_left, c.contact_right] {
+                if t.is_finite() {
+                    contact_points.push(match ws {
+                        0 => [dom.min[0], t],
+                        1 => [dom.max[0], t],
+                        2 => [t, dom.min[1]],
+                        _ => [t, dom.max[1]],
+                    });
+                }
+            }
+        }
         r.push("contact_wall", side);
         r.push("contact_angle_left", c.angle_left);
         r.push("contact_angle_right", c.angle_right);
         r.push("contact_angle_height_width", c.angle_height_width);
+        r.push("contact_angle_local_left", c.angle_local_left);
+        r.push("contact_angle_local_right", c.angle_local_right);
         r.push("contact_left", c.contact_left);
         r.push("contact_right", c.contact_right);
         r.push("base_width", c.base_width);
         r.push("height", c.height);
     }
     // A drop on a wall: close its contour along the wall (the crossings stop about a spacing
-    // above it), by the projections on the wall of the crossings within 2 dx of it. A liquid
+    // above it) by the two contact points, or without them by the projections on the wall of
+    // the crossings within 2 dx of it (those lose the wedge at a small angle, -1.3 % at 30 deg
+    // and R0 / dx = 10, and add the gas under the overhang at a large one, +0.9 % at 150). A liquid
     // between two opposite walls (a container) has no closed contour: its area is the
     // particles'.
     let area_c = match (&wall_side, container_axis) {
         (_, Some(_)) => f64::NAN,
         (Some(side), None) => {
             let mut closed = pts.clone();
-            for p in &pts {
+            closed.extend_from_slice(&contact_points);
+            for p in pts.iter().filter(|_| contact_points.len() < 2) {
                 let q = match side {
                     0 => [dom.min[0], p[1]],
                     1 => [dom.max[0], p[1]],
@@ -348,6 +378,73 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
             sim.interface.phi_gradient_deviation,
         );
     }
+}
+
+/// Fluid particles within h of the zero level: (position, grad phi from the stencils, phi).
+fn interface_normals(sim: &mut Simulation, h: f64) -> Vec<(Vec2, Vec2, f64)> {
+    let nw = sim.parts.n_wall;
+    let phi = sim.parts.phi.clone();
+    let x = sim.parts.x.clone();
+    let (nb, st) = sim.neighbours();
+    (nw..nb.len())
+        .filter(|&i| phi[i].abs() < h)
+        .map(|i| {
+            let mut g = [0.0; 2];
+            for e in nb.range(i) {
+                let pj = phi[nb.index[e] as usize];
+                g[0] += st.coef[e][1] * pj;
+                g[1] += st.coef[e][2] * pj;
+            }
+            (x[i], g, phi[i])
+        })
+        .collect()
+}
+
+/// The local contact angle at x_c (degrees, inside the liquid). Each particle of `normals`
+/// within `radius` of x_c gives the angle of its unit normal n_i = grad phi / |grad phi|,
+///     theta_i = atan2(n_i . t_w, n_i . n_w),
+/// with n_w the wall normal into the wall and t_w the wall tangent into the liquid (at the
+/// contact line n = n_w cos(theta) plus t_w sin(theta)). The angle returned is the value at the
+/// wall (s = 0) of the weighted least-squares line theta_i = a + b s_i, s_i the distance from
+/// the wall of the particle's foot point x_i - phi_i n_i on the zero level, weights
+/// (1 - r / radius)^2: the mean alone reads the curved interface above the wall (a half-disc
+/// reads 84 deg at h = 3 dx). NaN when no particle is close enough.
+pub fn local_angle(
+    normals: &[(Vec2, Vec2, f64)],
+    xc: Vec2,
+    n_w: Vec2,
+    t_w: Vec2,
+    radius: f64,
+) -> f64 {
+    let (mut sw, mut ss, mut st, mut sss, mut sst) = (0.0, 0.0, 0.0, 0.0, 0.0);
+    for &(x, g, phi) in normals {
+        let d = [x[0] - xc[0], x[1] - xc[1]];
+        let r = (d[0] * d[0] + d[1] * d[1]).sqrt();
+        if r >= radius || (g[0] == 0.0 && g[1] == 0.0) {
+            continue;
+        }
+        let w = (1.0 - r / radius).powi(2);
+        let th = (g[0] * t_w[0] + g[1] * t_w[1])
+            .atan2(g[0] * n_w[0] + g[1] * n_w[1])
+            .to_degrees();
+        // The height of the particle's foot point x - phi n on the zero level.
+        let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
+        let s = -(d[0] * n_w[0] + d[1] * n_w[1]) + phi * (g[0] * n_w[0] + g[1] * n_w[1]) / gn;
+        sw += w;
+        ss += w * s;
+        st += w * th;
+        sss += w * s * s;
+        sst += w * s * th;
+    }
+    if sw == 0.0 {
+        return f64::NAN;
+    }
+    let var = sss / sw - (ss / sw).powi(2);
+    if var <= 1e-6 * radius * radius {
+        return st / sw;
+    }
+    let b = (sst / sw - ss / sw * st / sw) / var;
+    st / sw - b * ss / sw
 }
 
 /// Least-squares line y = a + b x through the points: (a, b), or None with fewer than two
@@ -407,6 +504,13 @@ pub struct WallContact {
     pub angle_right: f64,
     /// Angle from height and base width, tan(theta/2) = 2 H / w (degrees).
     pub angle_height_width: f64,
+    /// Local angle at the left contact point from the interface normals next to it (degrees):
+    /// theta = atan2(n . t_w, n . n_w) with n the kernel-weighted mean of grad phi / |grad phi|
+    /// over fluid particles near the zero level within 1.5 h of the contact point, n_w the wall
+    /// normal into the wall and t_w the wall tangent into the liquid.
+    pub angle_local_left: f64,
+    /// Same at the right contact point.
+    pub angle_local_right: f64,
     /// Contact points along the wall (t of the fitted circles' wall intersections).
     pub contact_left: f64,
     /// Right contact point.
@@ -423,6 +527,7 @@ pub struct WallContact {
 pub fn wall_contact(
     sim: &Simulation,
     pts: &[[f64; 2]],
+    normals: &[(Vec2, Vec2, f64)],
     side: usize,
     skip: f64,
 ) -> Option<WallContact> {
@@ -442,6 +547,9 @@ pub fn wall_contact(
         return None;
     }
     let height = ts.iter().map(|p| p[1]).fold(f64::NEG_INFINITY, f64::max);
+    // A flat drop (a small angle, or a puddle under gravity) has little interface more than 2 h
+    // from the wall: fit what lies above half its height then.
+    let skip = skip.min(0.5 * height);
     let far: Vec<[f64; 2]> = ts.iter().copied().filter(|p| p[1] > skip).collect();
     let whole = fit_circle(&far)?;
     let tmid = whole.0[0];
@@ -466,10 +574,41 @@ pub fn wall_contact(
     let (al, tl) = half(&left, -1.0);
     let (ar, tr) = half(&right, 1.0);
     let w = tr - tl;
+    // Local angles at the lowest crossing of each half (the contact point as the particles see
+    // it, independent of the circle, which a flattened drop does not follow).
+    let (e_t, n_w, origin): (Vec2, Vec2, Vec2) = match side {
+        0 => ([0.0, 1.0], [-1.0, 0.0], [d.min[0], 0.0]),
+        1 => ([0.0, 1.0], [1.0, 0.0], [d.max[0], 0.0]),
+        2 => ([1.0, 0.0], [0.0, -1.0], [0.0, d.min[1]]),
+        _ => ([1.0, 0.0], [0.0, 1.0], [0.0, d.max[1]]),
+    };
+    let lowest = |left_half: bool| -> Option<f64> {
+        ts.iter()
+            .filter(|p| (p[0] <= tmid) == left_half)
+            .min_by(|a, b| a[1].total_cmp(&b[1]))
+            .map(|p| p[0])
+    };
+    let local = |t: Option<f64>, sign: f64| -> f64 {
+        match t {
+            Some(t) => {
+                let xc = [origin[0] + t * e_t[0], origin[1] + t * e_t[1]];
+                local_angle(
+                    normals,
+                    xc,
+                    n_w,
+                    [sign * e_t[0], sign * e_t[1]],
+                    1.5 * sim.h,
+                )
+            }
+            None => f64::NAN,
+        }
+    };
     Some(WallContact {
         angle_left: al,
         angle_right: ar,
         angle_height_width: (2.0 * (2.0 * height / w).atan()).to_degrees(),
+        angle_local_left: local(lowest(true), 1.0),
+        angle_local_right: local(lowest(false), -1.0),
         contact_left: tl,
         contact_right: tr,
         base_width: w,
@@ -486,6 +625,7 @@ pub fn wall_contact(
 pub fn container_contact(
     sim: &Simulation,
     pts: &[[f64; 2]],
+    normals: &[(Vec2, Vec2, f64)],
     axis: usize,
     skip: f64,
 ) -> Option<WallContact> {
@@ -571,10 +711,22 @@ pub fn container_contact(
         };
         (n[0] * nw_u).clamp(-1.0, 1.0).acos().to_degrees()
     };
+    let local_at = |u: f64, nw_u: f64| -> f64 {
+        let mut xc = [0.0; 2];
+        xc[axis] = u;
+        xc[other] = level(u);
+        let mut n_w = [0.0; 2];
+        n_w[axis] = nw_u;
+        let mut t_w = [0.0; 2];
+        t_w[other] = liquid_up;
+        local_angle(normals, xc, n_w, t_w, 1.5 * sim.h)
+    };
     Some(WallContact {
         angle_left: angle_at(lo, -1.0),
         angle_right: angle_at(hi, 1.0),
         angle_height_width: f64::NAN,
+        angle_local_left: local_at(lo, -1.0),
+        angle_local_right: local_at(hi, 1.0),
         contact_left: level(lo),
         contact_right: level(hi),
         base_width: hi - lo,

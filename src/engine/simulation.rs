@@ -265,6 +265,11 @@ impl Simulation {
         &self.scene
     }
 
+    /// True when walls carry a contact-angle condition (a multiphase scene with walls).
+    pub fn has_wetting(&self) -> bool {
+        self.wetting.is_some()
+    }
+
     /// Stages this scene runs, in order.
     pub fn stages(&self) -> &[&'static str] {
         &self.stages

@@ -35,8 +35,13 @@ pub enum Placement {
 /// Per-step counters of the wall treatment.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct WallStats {
+    /// Wall particles near the interface (|phi| < 2 h) on a side with an angle: where the
+    /// condition is wanted.
+    pub candidates: usize,
     /// Wall particles whose phi carries the angle condition.
     pub constrained: usize,
+    /// Candidates whose constrained value disagreed with the plain extrapolation (left at it).
+    pub rejected: usize,
     /// Wall particles made free-slip for the step (near the contact line).
     pub slipping: usize,
 }
@@ -163,6 +168,7 @@ impl Wetting {
             let mut phi = first.unwrap_or(parts.phi[i]);
             let side = side_of(parts.wall_normal[i]);
             if let (Some(side), true) = (side, phi.abs() < 2.0 * h) {
+                stats.candidates += 1;
                 // The constrained value must agree with the plain extrapolation in sign and
                 // stay within h of it: a spurious root of the one-sided cubic along the wall
                 // (a contact point that is not there) would otherwise seed a false interface
@@ -174,6 +180,8 @@ impl Wetting {
                     if agrees {
                         phi = v;
                         stats.constrained += 1;
+                    } else {
+                        stats.rejected += 1;
                     }
                 }
             }

@@ -45,6 +45,23 @@ fn static_drop_density_ratio_1000() {
 }
 
 #[test]
+fn static_drop_water_air_ratios() {
+    // Density ratio 1000 and gas viscosity 0.02 of the liquid's (METHOD.md 5c, the stiff case),
+    // La = 12000 on the drop. Measured at R/dx = 10: +0.075 %, Ca 2.4e-5 after 10 viscous times
+    // (R/dx = 14: -0.026 %, Ca 2.4e-5 after 4; at R/dx = 20 the filtered viscous form grows a
+    // spurious current, the incremental one holds Ca 5.6e-5: issue note).
+    let (dp, ca, area) = drop(&[
+        ("density_in", "1000"),
+        ("density_out", "1"),
+        ("viscosity_in", "0.1443"),
+        ("viscosity_out", "0.002887"),
+    ]);
+    assert!(dp.abs() < 2e-3, "pressure jump error {dp}");
+    assert!(ca < 4e-5, "Ca {ca:e}");
+    assert!(area.abs() < 5e-3, "area {area}");
+}
+
+#[test]
 fn static_drop_error_falls_with_resolution() {
     let (e10, _, _) = drop(&[("viscous_times", "4")]);
     let (e20, ca20, _) = drop(&[("viscous_times", "4"), ("resolution", "20")]);

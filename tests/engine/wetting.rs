@@ -12,9 +12,20 @@ fn cap(r: f64, offset: f64, wall: &str) -> Scene {
         "y_min" => ([1.0, offset], ("y_min", [0.0, 0.0], [2.0, 1.0])),
         _ => ([offset, 0.5], ("x_min", [0.0, 0.0], [1.0, 1.0])),
     };
-    let _ = bounds.0;
+    // The wetted wall imposes the cap's own angle, so the wall rows of the normals agree.
+    let theta_deg = (-offset / r).acos().to_degrees();
+    let mut boundaries = serde_json::Map::new();
+    for side in ["x_min", "x_max", "y_min", "y_max"] {
+        let b = if side == bounds.0 {
+            serde_json::json!({"type": "wall", "contact_angle_deg": theta_deg})
+        } else {
+            serde_json::json!({"type": "wall"})
+        };
+        boundaries.insert(side.into(), b);
+    }
     Scene::from_value(serde_json::json!({
         "domain": {"min": bounds.1, "max": bounds.2},
+        "boundaries": boundaries,
         "spacing": 0.02,
         "phases": [{"name": "air", "density": 1.0, "viscosity": 0.01}, {"name": "water", "density": 1.0, "viscosity": 0.01}],
         "regions": [{"phase": "water", "shape": {"type": "circle", "center": center, "radius": r}}],
@@ -25,7 +36,7 @@ fn cap(r: f64, offset: f64, wall: &str) -> Scene {
     .unwrap()
 }
 
-fn measure(scene: &Scene) -> (f64, f64, f64, f64, f64) {
+fn measure(scene: &Scene) -> (f64, f64, f64, f64, f64, [f64; 2], f64) {
     let (_, records, _) = run_scene(scene);
     let r = &records[0];
     let g = |k: &str| {
@@ -38,30 +49,48 @@ fn measure(scene: &Scene) -> (f64, f64, f64, f64, f64) {
         g("contact_angle_height_width"),
         g("base_width"),
         g("height"),
+        [
+            g("contact_angle_local_left"),
+            g("contact_angle_local_right"),
+        ],
+        g("liquid_area_contour"),
     )
 }
 
 #[test]
 fn contact_angles_of_exact_caps() {
-    for (theta_deg, wall) in [
-        (90.0f64, "y_min"),
-        (60.0, "y_min"),
-        (120.0, "y_min"),
-        (60.0, "x_min"),
+    for (theta_deg, wall, r) in [
+        (90.0f64, "y_min", 0.3),
+        (60.0, "y_min", 0.3),
+        (120.0, "y_min", 0.3),
+        (60.0, "x_min", 0.3),
+        // A flat cap (height 4 dx) and a nearly round one.
+        (30.0, "y_min", 0.6),
+        (150.0, "y_min", 0.3),
     ] {
-        let r = 0.3;
         let theta = theta_deg.to_radians();
         let offset = -r * theta.cos();
-        let (l, rt, hw, w, h) = measure(&cap(r, offset, wall));
+        let (l, rt, hw, w, h, local, area) = measure(&cap(r, offset, wall));
+        let area_exact = r * r * (theta - theta.sin() * theta.cos());
         let (w_exact, h_exact) = (2.0 * r * theta.sin(), r * (1.0 - theta.cos()));
-        eprintln!("cap {theta_deg} on {wall}: left {l:.2}, right {rt:.2}, H/w {hw:.2}, w {w:.4} ({w_exact:.4}), H {h:.4} ({h_exact:.4})");
-        // Measured: within 0.1 deg, w within 0.2 %, H exact to the lattice.
+        eprintln!("cap {theta_deg} on {wall}: left {l:.2}, right {rt:.2}, H/w {hw:.2}, local {local:.2?}, area {:+.4} %, w {w:.4} ({w_exact:.4}), H {h:.4} ({h_exact:.4})", 100.0 * (area / area_exact - 1.0));
+        // Measured: circle fits within 0.1 deg, w within 0.2 %, H exact to the lattice.
         assert!(
             (l - theta_deg).abs() < 0.5 && (rt - theta_deg).abs() < 0.5,
             "{l} {rt} vs {theta_deg}"
         );
         assert!((l - rt).abs() < 0.2);
+        // The local angle from the normals at the contact points (measured within 0.2 deg).
+        assert!(
+            local.iter().all(|a| (a - theta_deg).abs() < 0.5),
+            "local {local:?} vs {theta_deg}"
+        );
         assert!((hw - theta_deg).abs() < 0.5, "{hw}");
+        // The phi = 0 contour closed by the contact points.
+        assert!(
+            (area / area_exact - 1.0).abs() < 2e-3,
+            "area {area} vs {area_exact}"
+        );
         assert!(
             (w / w_exact - 1.0).abs() < 5e-3 && (h / h_exact - 1.0).abs() < 5e-3,
             "{w} {h}"
