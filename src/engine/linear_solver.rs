@@ -514,7 +514,10 @@ impl SystemSolver {
                 }
                 let x0 = x.to_vec();
                 let pc = self.pc.as_deref().expect("preconditioner built above");
-                let first = gmres(a, b, x, pc, 30, self.tol, atol, self.refactor_after);
+                // A fresh factorisation gets the long budget at once (there is nothing newer to
+                // rebuild); a kept one gets `refactor_after` iterations before it is rebuilt.
+                let budget = if refactored { 200 } else { self.refactor_after };
+                let first = gmres(a, b, x, pc, 30, self.tol, atol, budget);
                 match first {
                     Ok(mut s) => {
                         s.refactored = refactored;

@@ -195,3 +195,34 @@ fn container_meniscus_at_60_degrees() {
     assert!(e("meniscus_depth").abs() < 0.005, "{}", e("meniscus_depth"));
     assert!(e("contact_angle_left").abs() < 1.5 && e("contact_angle_right").abs() < 1.5);
 }
+
+#[test]
+fn sessile_caps_at_30_and_150_hold_their_angle() {
+    // The wall condition at the extreme angles the CI covers, on caps started at equilibrium
+    // (R0/dx = 14, 4 reference times): the drop must stay the cap it is. From a half-disc the
+    // line does NOT reach 30 or 150 deg yet (issue #4 note: at R0/dx = 10 a 30 deg drop is
+    // thinner than 2 h, a 150 deg base narrower than 2.5 h; the moving line stalls or clumps).
+    // Measured: 30: -0.01 / -0.00 deg, width and height 1e-4, area -0.04 %; 150: +0.62 /
+    // +0.56 deg, width -1.9 %, height +0.2 %, area -0.16 %.
+    use meniscus::engine::run::Status;
+    for theta in ["30", "150"] {
+        let (s, _, _) = run_scene(&super::support::preset(
+            "sessile-drop",
+            &[
+                ("theta", theta),
+                ("initial_angle", theta),
+                ("resolution", "14"),
+                ("end_times", "4"),
+            ],
+        ));
+        assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+        let e = |k| super::support::error_of(&s, k);
+        eprintln!(
+            "sessile cap {theta}: {:?}",
+            s.errors.as_ref().map(|e| &e.values)
+        );
+        assert!(e("contact_angle_left").abs() < 1.0 && e("contact_angle_right").abs() < 1.0);
+        assert!(e("base_width").abs() < 0.025 && e("height").abs() < 0.01);
+        assert!(e("liquid_area").abs() < 0.01, "{}", e("liquid_area"));
+    }
+}
