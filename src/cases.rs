@@ -430,8 +430,9 @@ fn young_laplace(b: f64, lc2: f64, theta: f64) -> Option<(f64, f64, f64)> {
 /// Sessile drop (CASES.md): the cap of the same area and the wall's angle; with gravity
 /// towards the wall, the Young-Laplace shape of that area. Angle errors are in degrees
 /// (absolute); width, height and area errors relative.
-pub fn sessile_drop(sim: &Simulation, r: &Record) -> CaseValues {
-    let scene = sim.scene();
+pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
+    let scene = sim.scene().clone();
+    let scene = &scene;
     let d = sim.domain;
     let mut cv = CaseValues::default();
     let Some(crate::scene::Region {
@@ -500,6 +501,22 @@ pub fn sessile_drop(sim: &Simulation, r: &Record) -> CaseValues {
     if scene.gravity_vector().is_none() {
         cv.analytic.push("pressure_jump", sigma / cap_r);
     }
+    // Time to equilibrium: the first output time from which both angles stayed within 1 deg
+    // of theta (NaN while they are not within it).
+    let dev = (al - theta_deg).abs().max((ar - theta_deg).abs());
+    if sim.history.last().map(|h| h[0]) != Some(sim.time) {
+        sim.history
+            .push([sim.time, if dev.is_finite() { dev } else { f64::INFINITY }]);
+    }
+    let settled = sim
+        .history
+        .iter()
+        .rposition(|h| h[1] > 1.0)
+        .map_or(0, |k| k + 1);
+    cv.measured.push(
+        "time_to_within_1deg",
+        sim.history.get(settled).map_or(f64::NAN, |h| h[0]),
+    );
     cv.errors.push("contact_angle_left", al - theta_deg);
     cv.errors.push("contact_angle_right", ar - theta_deg);
     cv.errors.push(
@@ -514,23 +531,88 @@ pub fn sessile_drop(sim: &Simulation, r: &Record) -> CaseValues {
     cv
 }
 
-/// Container (CASES.md, no gravity): both side walls at theta; meniscus depth (contact height
-/// minus centre height) d = W (1 - sin theta) / (2 cos theta). Angle errors in degrees, the
-/// depth error as a fraction of W (the measure).
+/// The meniscus depth between two vertical walls a gap w apart under gravity along -y (CASES.md,
+/// the 2D first integral): with l_c^2 = sigma / (drho g), psi the interface inclination and a the
+/// distance of the mid-gap level above the level of zero curvature,
+///     sigma (1 - cos psi) = (drho g / 2) ((y - y0)^2 - a^2),
+///     w / 2 = l_c^2 int_0^psi_w cos(psi) / sqrt(a^2 + 2 l_c^2 (1 - cos psi)) dpsi,
+/// psi_w = |90 deg - theta|; a from the second by bisection, then the depth (contact height minus
+/// mid-gap height) = sign(cos theta) (sqrt(a^2 + 2 l_c^2 (1 - sin theta)) - a). For w >> l_c
+/// it tends to the single-wall rise l_c sqrt(2 (1 - sin theta)), for l_c >> w to the arc's
+/// w (1 - sin theta) / (2 cos theta). Returns (l_c^2, depth), None without gravity along y.
+fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<(f64, f64)> {
+    let g = scene.gravity_vector()?;
+    let sigma = scene.sigma()?;
+    let drho = scene.phases.get(1)?.density - scene.phases[0].density;
+    let gy = -g[1];
+    if gy <= 0.0 || drho <= 0.0 || g[0] != 0.0 {
+        return None;
+    }
+    let lc2 = sigma / (drho * gy);
+    let psi_w = (0.5 * PI - theta).abs();
+    if psi_w < 1e-12 {
+        return Some((lc2, 0.0));
+    }
+    // Half-gap of the profile through mid-gap offset a. With u = sin(psi / 2) = (a / 2 l_c)
+    // sinh(z) the integrand is smooth even as a -> 0 (a wide box, where it nears 1 / psi):
+    //     w / 2 = l_c int_0^Z (1 - 2 u^2) / sqrt(1 - u^2) dz,  Z = asinh(2 l_c sin(psi_w / 2) / a)
+    // (Simpson, 4000 panels). It falls as a grows.
+    let lc = lc2.sqrt();
+    let uw = (0.5 * psi_w).sin();
+    let half = |a: f64| -> f64 {
+        let m = 4000;
+        let z_end = (2.0 * lc * uw / a).asinh();
+        let hstep = z_end / m as f64;
+        let f = |z: f64| {
+            let u = (a / (2.0 * lc) * z.sinh()).min(uw);
+            (1.0 - 2.0 * u * u) / (1.0 - u * u).sqrt()
+        };
+        let mut s = f(0.0) + f(z_end);
+        for k in 1..m {
+            s += f(k as f64 * hstep) * if k % 2 == 1 { 4.0 } else { 2.0 };
+        }
+        lc * s * hstep / 3.0
+    };
+    let (mut lo, mut hi) = ((1e-30 * lc).ln(), (1e6 * (lc + w)).ln());
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        if half(mid.exp()) > 0.5 * w {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let a = (0.5 * (lo + hi)).exp();
+    let d = (a * a + 2.0 * lc2 * (1.0 - theta.sin())).sqrt() - a;
+    Some((lc2, theta.cos().signum() * d))
+}
+
+/// Container (CASES.md): both side walls at theta; meniscus depth (contact height minus centre
+/// height) d = W (1 - sin theta) / (2 cos theta) without gravity, [`container_gravity`] with it.
+/// Angle errors in degrees, the depth error as a fraction of W (the measure).
 pub fn container(sim: &Simulation, r: &Record) -> CaseValues {
     let scene = sim.scene();
+    // Without gravity the meniscus is an arc, under gravity the first-integral profile.
     let d = sim.domain;
     let mut cv = CaseValues::default();
     let w = d.max[0] - d.min[0];
     let theta_deg = 0.5 * (angle_of_side(scene, 0) + angle_of_side(scene, 1));
     let theta = theta_deg.to_radians();
-    let depth = w * (1.0 - theta.sin()) / (2.0 * theta.cos());
+    let mut depth = w * (1.0 - theta.sin()) / (2.0 * theta.cos());
+    if let Some((lc2, d_g)) = container_gravity(scene, w, theta) {
+        depth = d_g;
+        // A wide box: the rise at a single wall, l_c sqrt(2 (1 - sin theta)).
+        cv.analytic.push(
+            "meniscus_rise_wide_box",
+            theta.cos().signum() * (2.0 * lc2 * (1.0 - theta.sin())).sqrt(),
+        );
+    }
     let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
     let measured = 0.5 * (get("contact_left") + get("contact_right")) - get("height");
     cv.measured.push("meniscus_depth", measured);
     cv.analytic.push("contact_angle", theta_deg);
     cv.analytic.push("meniscus_depth", depth);
-    if let Some(sigma) = scene.sigma() {
+    if let (Some(sigma), None) = (scene.sigma(), scene.gravity_vector()) {
         cv.analytic
             .push("pressure_jump", 2.0 * sigma * theta.cos() / w);
     }
@@ -542,4 +624,38 @@ pub fn container(sim: &Simulation, r: &Record) -> CaseValues {
     );
     cv.errors.push("meniscus_depth", (measured - depth) / w);
     cv
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(bond_lc2: f64) -> crate::scene::Scene {
+        // sigma = 1, drho = 1: l_c^2 = 1 / g.
+        crate::scene::Scene::from_value(serde_json::json!({
+            "domain": {"min": [0.0, 0.0], "max": [1.0, 1.0]},
+            "spacing": 0.05,
+            "phases": [{"name": "gas", "density": 1.0, "viscosity": 0.1},
+                       {"name": "liquid", "density": 2.0, "viscosity": 0.1}],
+            "surface_tension": 1.0,
+            "gravity": [0.0, -1.0 / bond_lc2],
+            "time": {"end": 1.0}
+        }))
+        .expect("scene")
+    }
+
+    #[test]
+    fn container_under_gravity_meets_both_limits() {
+        for deg in [30.0f64, 60.0, 120.0] {
+            let t = deg.to_radians();
+            // Wide box (w = 40 l_c): the single-wall rise.
+            let (lc2, d) = container_gravity(&scene(1.0), 40.0, t).expect("gravity");
+            let wide = t.cos().signum() * (2.0 * lc2 * (1.0 - t.sin())).sqrt();
+            assert!((d / wide - 1.0).abs() < 1e-6, "{deg}: {d} vs {wide}");
+            // Narrow box (w = l_c / 100): the arc.
+            let (_, d) = container_gravity(&scene(1.0), 0.01, t).expect("gravity");
+            let arc = 0.01 * (1.0 - t.sin()) / (2.0 * t.cos());
+            assert!((d / arc - 1.0).abs() < 1e-3, "{deg}: {d} vs {arc}");
+        }
+    }
 }

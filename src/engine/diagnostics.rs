@@ -447,6 +447,26 @@ pub fn local_angle(
     st / sw - b * ss / sw
 }
 
+/// Least-squares quartic l = sum_k c_k x^k, x = (u - mid) / half, through points (u, l); None
+/// with fewer than 8 points or a singular fit.
+pub fn fit_quartic(pts: &[[f64; 2]], mid: f64, half: f64) -> Option<[f64; 5]> {
+    if pts.len() < 8 {
+        return None;
+    }
+    let mut m = nalgebra::Matrix5::<f64>::zeros();
+    let mut r = nalgebra::Vector5::<f64>::zeros();
+    for p in pts {
+        let x = (p[0] - mid) / half;
+        let b = nalgebra::Vector5::new(1.0, x, x * x, x * x * x, x * x * x * x);
+        m += b * b.transpose();
+        r += p[1] * b;
+    }
+    let c = m.cholesky()?.solve(&r);
+    c.iter()
+        .all(|v| v.is_finite())
+        .then(|| [c[0], c[1], c[2], c[3], c[4]])
+}
+
 /// Least-squares line y = a + b x through the points: (a, b), or None with fewer than two
 /// points (b is NaN when every x is the same).
 pub fn fit_line(pts: &[[f64; 2]]) -> Option<(f64, f64)> {
@@ -617,10 +637,11 @@ pub fn wall_contact(
 }
 
 /// The meniscus between the two walls normal to `axis` (0: walls x_min and x_max; 1: y_min and
-/// y_max) from a circle fit of the interface points more than `skip` from both walls
-/// (CASES.md, container). In the returned contact: `angle_left`/`angle_right` at the min/max
-/// wall (degrees, inside the liquid), `contact_left`/`contact_right` the contact heights (the
-/// circle at each wall, along the wall), `base_width` the gap, `height` the level at mid-gap,
+/// y_max) from a circle fit of the interface points more than `skip` from both walls (a quartic
+/// in the gap coordinate under gravity, where the meniscus is not an arc; a line when it is
+/// flat) (CASES.md, container). In the returned contact: `angle_left`/`angle_right` at the
+/// min/max wall (degrees, inside the liquid), `contact_left`/`contact_right` the contact heights
+/// (the fitted curve at each wall), `base_width` the gap, `height` the level at mid-gap,
 /// `angle_height_width` NaN.
 pub fn container_contact(
     sim: &Simulation,
@@ -642,8 +663,25 @@ pub fn container_contact(
         return None;
     }
     // A circle, or a straight line when the meniscus is flat (the circle fit then fails or
-    // its radius dwarfs the gap).
-    let circle = fit_circle(&ul).filter(|(_, r)| *r < 100.0 * (hi - lo));
+    // its radius dwarfs the gap); under gravity (not an arc) a quartic in the gap coordinate.
+    let mid = 0.5 * (lo + hi);
+    let half_gap = 0.5 * (hi - lo);
+    let quartic = if sim.scene().gravity_vector().is_some() {
+        fit_quartic(&ul, mid, half_gap)
+    } else {
+        None
+    };
+    let circle = if quartic.is_some() {
+        None
+    } else {
+        fit_circle(&ul).filter(|(_, r)| *r < 100.0 * (hi - lo))
+    };
+    let poly = |c: &[f64; 5], u: f64| -> (f64, f64) {
+        let x = (u - mid) / half_gap;
+        let v = c[0] + x * (c[1] + x * (c[2] + x * (c[3] + x * c[4])));
+        let d = c[1] + x * (2.0 * c[2] + x * (3.0 * c[3] + x * 4.0 * c[4]));
+        (v, d / half_gap)
+    };
     let lmean = ul.iter().map(|q| q[1]).sum::<f64>() / ul.len() as f64;
     let line = match fit_line(&ul) {
         Some((a, b)) if b.is_finite() => (a, b),
@@ -655,6 +693,9 @@ pub fn container_contact(
         _ => 1.0,
     };
     let level = |u: f64| -> f64 {
+        if let Some(c) = &quartic {
+            return poly(c, u).0;
+        }
         match circle {
             Some((c, r)) => {
                 let h2 = r * r - (u - c[0]).powi(2);
@@ -668,7 +709,6 @@ pub fn container_contact(
         }
     };
     // Liquid side along the walls: the mean phase of the particles just below/above the middle.
-    let mid = 0.5 * (lo + hi);
     let lm = level(mid);
     let probe = |sgn: f64| -> f64 {
         let (mut s, mut n) = (0.0, 0.0);
@@ -704,9 +744,11 @@ pub fn container_contact(
                 [s * g[0], s * g[1]]
             }
             None => {
-                // The line's normal towards larger l, flipped towards the liquid.
-                let m = (1.0 + line.1 * line.1).sqrt();
-                [-line.1 / m * liquid_up, liquid_up / m]
+                // The line's (or the quartic's) normal towards larger l, flipped towards the
+                // liquid.
+                let b = quartic.as_ref().map_or(line.1, |c| poly(c, u).1);
+                let m = (1.0 + b * b).sqrt();
+                [-b / m * liquid_up, liquid_up / m]
             }
         };
         (n[0] * nw_u).clamp(-1.0, 1.0).acos().to_degrees()

@@ -535,6 +535,7 @@ fn presets() -> Vec<Preset> {
                     p("density_out", 1.0, 1e-3, 1e5, "gas density (kg/m^3)"),
                     p("viscosity_in", 0.2, 1e-8, 1e3, "liquid viscosity (Pa s)"),
                     p("viscosity_out", 0.2, 1e-8, 1e3, "gas viscosity (Pa s)"),
+                    p("bond", 0.0, 0.0, 1000.0, "Bond number (rho_in - rho_out) g W^2 / sigma = (W / l_c)^2, gravity along -y"),
                     p("end_times", 20.0, 0.1, 1e4, "end time in units of max(mu_in W / sigma, sqrt(rho_in W^3 / sigma))"),
                 ],
             }
@@ -547,7 +548,16 @@ fn presets() -> Vec<Preset> {
                     .max((a["density_in"] * w.powi(3) / sigma).sqrt());
                 let end = a["end_times"] * t_ref;
                 let wall = json!({"type": "wall", "contact_angle_deg": a["theta"]});
-                json!({
+                // Bond number on the density difference (on the liquid's density when the two
+                // are equal, as for the sessile drop).
+                let (rho_in, rho_out) = (a["density_in"], a["density_out"]);
+                let drho = if rho_in - rho_out > 1e-9 * rho_in {
+                    rho_in - rho_out
+                } else {
+                    rho_in
+                };
+                let g = a["bond"] * sigma / (drho * w * w);
+                let mut scene = json!({
                     "name": "container",
                     "domain": {"min": [0.0, 0.0], "max": [w, ly]},
                     "boundaries": {"x_min": wall, "x_max": wall, "y_min": {"type": "wall"}, "y_max": {"type": "wall"}},
@@ -560,7 +570,11 @@ fn presets() -> Vec<Preset> {
                     "output": {"interval": end / 40.0},
                     "jitter": 0.1,
                     "case": {"type": "container"}
-                })
+                });
+                if g > 0.0 {
+                    scene["gravity"] = json!([0.0, -g]);
+                }
+                scene
             },
         },
     ]
