@@ -872,6 +872,12 @@ impl Simulation {
         }
     }
 
+    /// The bordered pressure system A [p; lambda] = b of the last solve (benchmarks, solver
+    /// studies).
+    pub fn pressure_system(&self) -> (&Csr, &[f64]) {
+        (&self.pa, &self.pb)
+    }
+
     /// Pressure solver factorisations so far.
     pub fn factorisations(&self) -> usize {
         self.pressure_solver.factorisations
