@@ -183,98 +183,6 @@ impl Preconditioner for SparseLu {
     }
 }
 
-/// Algebraic multigrid (crate `algebra_linear`, AMGCL port) on the operator block of a bordered
-/// system K = [A e; e^T 0] (the pressure gauge, `pressure::assemble_bordered`), as the block
-/// preconditioner M^-1 = diag(V(S A)^-1 S, 1): one V-cycle of the hierarchy of S A, where
-/// S = diag(+-1) flips the rows with a negative diagonal (the fluid rows of D (1/rho) G) so that
-/// every diagonal entry is positive (the sign AMG needs), and the identity on the multiplier.
-/// GMRES on K absorbs the rank-one border and the constant null space of A.
-pub struct BorderedAmg {
-    amg: std::sync::Mutex<algebra_linear::sparse::amgcl::Amg>,
-    sign: Vec<f64>,
-    work: std::sync::Mutex<Vec<f64>>,
-    /// Levels of the hierarchy.
-    pub levels: usize,
-    /// Sum of nonzeros over all levels / nonzeros of the finest.
-    pub operator_complexity: f64,
-}
-
-impl BorderedAmg {
-    /// Build the hierarchy of S A from the bordered matrix `k` (the last row and column are the
-    /// border and are left out).
-    pub fn new(k: &Csr) -> Result<Self, SolverError> {
-        use algebra_linear::sparse::amgcl::{AggregationParams, AmgParams, Coarsening, Smoother};
-        let params = AmgParams {
-            coarsening: Coarsening::Aggregation(AggregationParams::default()),
-            smoother: Smoother::GaussSeidel,
-            ..AmgParams::default()
-        };
-        Self::with_params(k, params)
-    }
-
-    /// As [`Self::new`] with explicit AMG parameters (solver studies).
-    pub fn with_params(
-        k: &Csr,
-        params: algebra_linear::sparse::amgcl::AmgParams,
-    ) -> Result<Self, SolverError> {
-        use algebra_linear::sparse::amgcl::amg_setup;
-        if k.n < 2 {
-            return Err(SolverError::Factorisation(
-                "bordered system too small".into(),
-            ));
-        }
-        let n = k.n - 1;
-        let mut row_ptr = Vec::with_capacity(n + 1);
-        let mut col = Vec::with_capacity(k.nnz());
-        let mut val = Vec::with_capacity(k.nnz());
-        let mut sign = vec![1.0; n];
-        row_ptr.push(0);
-        for (i, si) in sign.iter_mut().enumerate() {
-            let range = k.row_ptr[i]..k.row_ptr[i + 1];
-            if let Some(kd) = range.clone().find(|&q| k.col[q] as usize == i) {
-                if k.val[kd] < 0.0 {
-                    *si = -1.0;
-                }
-            }
-            for q in range {
-                let c = k.col[q] as usize;
-                if c < n {
-                    col.push(c);
-                    val.push(*si * k.val[q]);
-                }
-            }
-            row_ptr.push(col.len());
-        }
-        let amg = amg_setup(&row_ptr, &col, &val, Some(params))
-            .map_err(|e| SolverError::Factorisation(format!("AMG setup: {e}")))?;
-        let levels = amg.levels().len();
-        let operator_complexity = amg.operator_complexity();
-        Ok(Self {
-            amg: std::sync::Mutex::new(amg),
-            sign,
-            work: std::sync::Mutex::new(vec![0.0; n]),
-            levels,
-            operator_complexity,
-        })
-    }
-}
-
-impl Preconditioner for BorderedAmg {
-    fn apply(&self, r: &[f64], z: &mut [f64]) {
-        let n = self.sign.len();
-        let mut work = self.work.lock().unwrap_or_else(|e| e.into_inner());
-        for ((w, ri), si) in work.iter_mut().zip(r).zip(&self.sign) {
-            *w = si * ri;
-        }
-        let mut amg = self.amg.lock().unwrap_or_else(|e| e.into_inner());
-        if amg.apply(&work, &mut z[..n]).is_err() {
-            // A non-finite cycle: fall back to the identity (GMRES then reports the failure).
-            z[..n].copy_from_slice(&r[..n]);
-        }
-        z[n] = r[n];
-    }
-}
-
 /// Right-preconditioned restarted GMRES(m) with modified Gram-Schmidt; x holds the initial
 /// guess (warm start) and the answer. Converged when |b - A x| <= tol |b|.
 #[allow(clippy::too_many_arguments)]
@@ -484,13 +392,6 @@ pub fn bicgstab(
 /// Relative diagonal shift of the kept LU (see [`SystemSolver::refactor`]).
 const LU_SHIFT: f64 = 1e-8;
 
-/// Iteration cap of a solve with a fresh AMG hierarchy.
-const AMG_MAX_ITER: usize = 400;
-/// Least iteration cap of a solve with a kept AMG hierarchy before it is rebuilt and re-solved.
-const AMG_STALE_MIN: usize = 60;
-/// Extra iterations over 1.5x the fresh count that a kept AMG hierarchy may cost.
-const AMG_SLACK: usize = 3;
-
 /// Which preconditioner a system keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PcKind {
@@ -498,9 +399,6 @@ pub enum PcKind {
     Lu,
     /// ILU(0) of the current matrix, rebuilt every solve.
     Ilu0,
-    /// Algebraic multigrid of the operator block of a bordered system ([`BorderedAmg`]), kept
-    /// across steps and rebuilt when the iteration count grows.
-    Amg,
 }
 
 /// A linear system that persists across steps: its preconditioner, and the matrix it was built
@@ -518,10 +416,6 @@ pub struct SystemSolver {
     pub factorisations: usize,
     /// Seconds spent factorising.
     pub factor_seconds: f64,
-    /// Iterations of the first solve after the last rebuild (AMG).
-    fresh_iterations: Option<usize>,
-    /// Rebuild before the next solve (AMG: the kept hierarchy has grown stale).
-    stale: bool,
 }
 
 impl SystemSolver {
@@ -535,8 +429,6 @@ impl SystemSolver {
             refactor_after: 25,
             factorisations: 0,
             factor_seconds: 0.0,
-            fresh_iterations: None,
-            stale: false,
         }
     }
 
@@ -570,12 +462,6 @@ impl SystemSolver {
             }
             PcKind::Ilu0 => {
                 self.pc = Some(Box::new(Ilu0::new(a)?));
-            }
-            PcKind::Amg => {
-                self.pc = Some(Box::new(BorderedAmg::new(a)?));
-                self.factored = Some(a.clone());
-                self.fresh_iterations = None;
-                self.stale = false;
             }
         }
         self.factorisations += 1;
@@ -619,42 +505,6 @@ impl SystemSolver {
                         Ok(s)
                     }
                 }
-            }
-            PcKind::Amg => {
-                let mut refactored = false;
-                if self.stale
-                    || self.pc.is_none()
-                    || self.factored.as_ref().map(|m| m.n) != Some(a.n)
-                {
-                    self.refactor(a)?;
-                    refactored = true;
-                }
-                let x0 = x.to_vec();
-                let pc = self.pc.as_deref().expect("preconditioner built above");
-                let cap = if refactored {
-                    AMG_MAX_ITER
-                } else {
-                    self.refactor_after.max(AMG_STALE_MIN)
-                };
-                let mut s = match gmres(a, b, x, pc, 40, self.tol, atol, cap) {
-                    Ok(s) => s,
-                    Err(_) if !refactored => {
-                        self.refactor(a)?;
-                        refactored = true;
-                        x.copy_from_slice(&x0);
-                        let pc = self.pc.as_deref().expect("preconditioner built above");
-                        gmres(a, b, x, pc, 40, self.tol, atol, AMG_MAX_ITER)?
-                    }
-                    Err(e) => return Err(e),
-                };
-                s.refactored = refactored;
-                match self.fresh_iterations {
-                    None => self.fresh_iterations = Some(s.iterations),
-                    // The kept hierarchy costs more iterations than a fresh one would: rebuild
-                    // before the next solve (no solve is repeated for it).
-                    Some(f) => self.stale = s.iterations > f + f / 2 + AMG_SLACK,
-                }
-                Ok(s)
             }
             PcKind::Lu => {
                 let mut refactored = false;

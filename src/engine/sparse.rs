@@ -156,6 +156,24 @@ impl RowAccumulator {
 /// Rows per parallel assembly chunk (fixed, so the result does not depend on the threads).
 const ROW_CHUNK: usize = 512;
 
+thread_local! {
+    /// One row accumulator per worker thread, kept across assemblies and steps: allocated (and
+    /// zeroed) once per thread and size instead of once per parallel split of every assembly.
+    /// It is left empty after every row, so reuse cannot change a result.
+    static ACCUMULATOR: std::cell::RefCell<(RowAccumulator, Vec<f64>)> =
+        std::cell::RefCell::new((RowAccumulator::new(0), Vec::new()));
+}
+
+impl RowAccumulator {
+    /// Make room for `n` columns (keeps the empty state).
+    fn ensure(&mut self, n: usize) {
+        if self.dense.len() < n {
+            self.dense.resize(n, 0.0);
+            self.mark.resize(n, false);
+        }
+    }
+}
+
 /// Assemble `n_rows` rows with `n_cols` columns in parallel chunks: `row(i, acc, scratch)` adds
 /// row i's entries to `acc` and returns its right-hand side. Deterministic whatever the threads.
 pub fn assemble_rows<F>(n_rows: usize, n_cols: usize, a: &mut Csr, b: &mut Vec<f64>, row: F)
@@ -165,11 +183,10 @@ where
     type Chunk = (Vec<usize>, Vec<u32>, Vec<f64>, Vec<f64>);
     let chunks: Vec<Chunk> = (0..n_rows.div_ceil(ROW_CHUNK))
         .into_par_iter()
-        .map_init(
-            || (RowAccumulator::new(n_cols), Vec::new()),
-            |(acc, scratch), c| {
-                let lo = c * ROW_CHUNK;
-                let hi = (lo + ROW_CHUNK).min(n_rows);
+        .map(|c| {
+            let lo = c * ROW_CHUNK;
+            let hi = (lo + ROW_CHUNK).min(n_rows);
+            let chunk = |acc: &mut RowAccumulator, scratch: &mut Vec<f64>| {
                 let mut lens = Vec::with_capacity(hi - lo);
                 let mut cols = Vec::new();
                 let mut vals = Vec::new();
@@ -181,8 +198,17 @@ where
                     lens.push(cols.len() - before);
                 }
                 (lens, cols, vals, rhs)
-            },
-        )
+            };
+            ACCUMULATOR.with(|cell| match cell.try_borrow_mut() {
+                Ok(mut guard) => {
+                    let (acc, scratch) = &mut *guard;
+                    acc.ensure(n_cols);
+                    chunk(acc, scratch)
+                }
+                // Re-entered on this thread (a row that itself runs parallel work): a fresh one.
+                Err(_) => chunk(&mut RowAccumulator::new(n_cols), &mut Vec::new()),
+            })
+        })
         .collect();
     a.clear(n_rows);
     b.clear();

@@ -10,4 +10,5 @@ mod poisson;
 mod scene;
 mod support;
 mod surface_tension;
+mod threads;
 mod wetting;
