@@ -1,21 +1,29 @@
-//! Engine benchmarks (`cargo bench`): neighbour search, stencil build, pressure assembly and
-//! solve, and the whole step, on a two-phase static drop at several particle counts.
+//! Engine benchmarks (`cargo bench`): the memory bandwidth of this machine (a STREAM-like
+//! triad), neighbour search, stencil build, the pressure system's products and preconditioner,
+//! and the whole step, on a two-phase static drop at several particle counts.
 //! Particle-steps per second = particles / (seconds per step).
+//!
+//! `MENISCUS_BENCH_SIZES="10000,100000"` chooses the sizes (default 2 500 and 10 000). Before the
+//! criterion groups a short report prints the derived figures of docs/PERFORMANCE.md: bytes per
+//! Krylov iteration, the bandwidth floor of an iteration, and the measured iteration.
 
 use std::collections::BTreeMap;
 use std::hint::black_box;
-use std::time::Duration;
+use std::time::{Duration, Instant};
 
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 use meniscus::engine::least_squares::Stencils;
+use meniscus::engine::linear_solver::{Preconditioner, SparseLu};
 use meniscus::engine::neighbours::Neighbours;
+use meniscus::engine::sparse::Csr;
 use meniscus::scene::presets;
 use meniscus::Simulation;
 
-/// A ratio-1000 static drop with about `n` particles (R/dx from the count: box 4R, N ~ (4 R/dx)^2).
+/// A ratio-1000 static drop with about `n` particles (R/dx from the count: box 4R, N ~ (4 R/dx)^2;
+/// the preset caps R/dx at 80, about 1e5 particles).
 fn drop_scene(n: usize) -> meniscus::Scene {
-    let res = ((n as f64).sqrt() / 4.0).round();
+    let res = ((n as f64).sqrt() / 4.0).round().min(80.0);
     let mut p = BTreeMap::new();
     p.insert("resolution".to_string(), serde_json::json!(res));
     p.insert("density_out".to_string(), serde_json::json!(0.001));
@@ -23,21 +31,120 @@ fn drop_scene(n: usize) -> meniscus::Scene {
 }
 
 fn sizes() -> Vec<usize> {
-    // 1e4 by default; MENISCUS_BENCH_SIZES="10000,100000" for the scaling study.
     std::env::var("MENISCUS_BENCH_SIZES")
         .ok()
         .map(|s| s.split(',').filter_map(|t| t.trim().parse().ok()).collect())
         .unwrap_or_else(|| vec![2_500, 10_000])
 }
 
+/// Smallest of `reps` timings of `f` (seconds): the least disturbed run on a shared machine.
+fn best_of(reps: usize, mut f: impl FnMut()) -> f64 {
+    (0..reps)
+        .map(|_| {
+            let t = Instant::now();
+            f();
+            t.elapsed().as_secs_f64()
+        })
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// Resident memory of this process (KiB) from /proc/self/status (`VmRSS`), 0 elsewhere.
+fn rss_kib() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmRSS:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|v| v.parse().ok())
+        })
+        .unwrap_or(0.0)
+}
+
+/// STREAM triad a = b + s c over `len` doubles; returns GB/s (24 bytes per element, rayon).
+fn triad_bandwidth(len: usize) -> f64 {
+    use rayon::prelude::*;
+    let b = vec![1.0f64; len];
+    let c = vec![2.0f64; len];
+    let mut a = vec![0.0f64; len];
+    let t = best_of(10, || {
+        a.par_iter_mut()
+            .zip(b.par_iter().zip(c.par_iter()))
+            .for_each(|(ai, (bi, ci))| *ai = bi + 3.0 * ci);
+        black_box(&a);
+    });
+    24.0 * len as f64 / t / 1e9
+}
+
+/// The derived figures: bytes per Krylov iteration against the triad bandwidth.
+fn report() {
+    let gbs = triad_bandwidth(20_000_000);
+    println!("triad bandwidth: {gbs:.1} GB/s (best of 10, 480 MB moved)");
+    for n in sizes() {
+        let scene = drop_scene(n);
+        let rss0 = rss_kib();
+        let mut sim = Simulation::new(&scene).expect("starts");
+        let t = Instant::now();
+        sim.step().expect("steps");
+        let step = t.elapsed().as_secs_f64();
+        let rss1 = rss_kib();
+        let np = sim.parts.len();
+        let (a, b): (Csr, Vec<f64>) = {
+            let (a, b) = sim.pressure_system();
+            (a.clone(), b.to_vec())
+        };
+        let x = vec![1.0; a.n];
+        let mut y = vec![0.0; a.n];
+        let spmv = best_of(20, || a.mul(black_box(&x), &mut y));
+        let spmv_bytes = (a.nnz() * 12 + a.n * 8 * 3) as f64;
+        let rss_a = rss_kib();
+        let t = Instant::now();
+        let lu = SparseLu::new(&a);
+        let factor = t.elapsed().as_secs_f64();
+        let lu_kib = rss_kib() - rss_a;
+        let (lu_apply, lu_bytes) = match &lu {
+            Ok(lu) => (
+                best_of(5, || lu.apply(black_box(&b), &mut y)),
+                lu_kib * 1024.0,
+            ),
+            Err(_) => (f64::NAN, f64::NAN),
+        };
+        // A GMRES iteration: one preconditioner application, one product, and about ten
+        // vector sweeps (Gram-Schmidt against a short basis, norms, updates).
+        let iter_bytes = spmv_bytes + lu_bytes + 10.0 * 8.0 * a.n as f64;
+        let floor = iter_bytes / (gbs * 1e9);
+        println!(
+            "n = {np}: first step {step:.3} s ({:.0} particle-steps/s); resident {:.0} B/particle \
+             after the first step; pressure matrix {} nnz ({:.0} per row, {:.0} B/particle); \
+             SpMV {:.2} ms ({:.1} GB/s effective); LU factor {factor:.2} s, factors ~{:.0} B/particle, \
+             LU apply {:.2} ms; Krylov iteration bytes {:.1} MB, floor {:.2} ms, measured SpMV + LU \
+             {:.2} ms ({:.1}x the floor)",
+            np as f64 / step,
+            (rss1 - rss0) * 1024.0 / np as f64,
+            a.nnz(),
+            a.nnz() as f64 / a.n as f64,
+            a.bytes() as f64 / np as f64,
+            spmv * 1e3,
+            spmv_bytes / spmv / 1e9,
+            lu_bytes / np as f64,
+            lu_apply * 1e3,
+            iter_bytes / 1e6,
+            floor * 1e3,
+            (spmv + lu_apply) * 1e3,
+            (spmv + lu_apply) / floor,
+        );
+    }
+}
+
 fn bench(c: &mut Criterion) {
+    report();
     let mut g = c.benchmark_group("static_drop");
     g.sample_size(10)
         .measurement_time(Duration::from_secs(8))
         .warm_up_time(Duration::from_secs(1));
     for n in sizes() {
         let scene = drop_scene(n);
-        let sim = Simulation::new(&scene).expect("starts");
+        let mut sim = Simulation::new(&scene).expect("starts");
         let np = sim.parts.len();
         g.throughput(Throughput::Elements(np as u64));
         let h = sim.h;
@@ -53,9 +160,15 @@ fn bench(c: &mut Criterion) {
             let mut st = Stencils::default();
             b.iter(|| st.build(black_box(&nb), h));
         });
+        sim.step().expect("steps");
+        let a = sim.pressure_system().0.clone();
+        let v = vec![1.0; a.n];
+        let mut y = vec![0.0; a.n];
+        g.bench_with_input(BenchmarkId::new("pressure_spmv", np), &np, |b, _| {
+            b.iter(|| a.mul(black_box(&v), &mut y));
+        });
         g.bench_with_input(BenchmarkId::new("step", np), &np, |b, _| {
-            let mut s = Simulation::new(&scene).expect("starts");
-            b.iter(|| s.step().expect("steps"));
+            b.iter(|| sim.step().expect("steps"));
         });
     }
     g.finish();

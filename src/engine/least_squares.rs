@@ -48,6 +48,12 @@ pub struct Stencils {
     pub quality: Vec<FitQuality>,
     /// Condition estimate of each normal matrix (ratio of extreme Cholesky pivots squared).
     pub condition: Vec<f64>,
+    /// The weighted normal matrix M_i = sum_j w_ij p_ij p_ij^T of each particle (p the scaled
+    /// Taylor basis), packed lower triangle row by row (21 values; the triangle the Cholesky
+    /// factorisation reads, so a constrained row is bit-identical to one that re-forms M_i): formed once by
+    /// [`Stencils::build`] and reused by every constrained row of the step
+    /// ([`constrained_row`]: the viscous components, the classic pressure row).
+    pub normal: Vec<[f64; 21]>,
     /// Neighbour radius used.
     pub h: f64,
 }
@@ -83,6 +89,33 @@ fn normal_matrix(nb: &Neighbours, i: usize, h: f64) -> Matrix6<f64> {
         let w = kernel(d[0] * d[0] + d[1] * d[1]);
         let p = basis(d);
         m += w * p * p.transpose();
+    }
+    m
+}
+
+/// Pack the lower triangle of a symmetric 6x6 matrix row by row.
+fn pack(m: &Matrix6<f64>) -> [f64; 21] {
+    let mut out = [0.0; 21];
+    let mut q = 0;
+    for r in 0..6 {
+        for c in 0..=r {
+            out[q] = m[(r, c)];
+            q += 1;
+        }
+    }
+    out
+}
+
+/// The symmetric matrix of a packed lower triangle.
+fn unpack(p: &[f64; 21]) -> Matrix6<f64> {
+    let mut m = Matrix6::zeros();
+    let mut q = 0;
+    for r in 0..6 {
+        for c in 0..=r {
+            m[(r, c)] = p[q];
+            m[(c, r)] = p[q];
+            q += 1;
+        }
     }
     m
 }
@@ -125,6 +158,7 @@ impl Stencils {
         self.weight.resize(ne, 0.0);
         self.quality.resize(n, FitQuality::Second);
         self.condition.resize(n, 1.0);
+        self.normal.resize(n, [0.0; 21]);
         // Split the flat per-entry arrays at the row starts so rows fill in parallel.
         let mut rows: Vec<(&mut [Coef], &mut [f64])> = Vec::with_capacity(n);
         {
@@ -142,8 +176,9 @@ impl Stencils {
         rows.par_iter_mut()
             .zip(self.quality.par_iter_mut())
             .zip(self.condition.par_iter_mut())
+            .zip(self.normal.par_iter_mut())
             .enumerate()
-            .for_each(|(i, (((coef, wt), quality), cond))| {
+            .for_each(|(i, ((((coef, wt), quality), cond), normal))| {
                 let range = nb.range(i);
                 let (h1, h2) = (1.0 / h, 1.0 / (h * h));
                 for (k, e) in range.clone().enumerate() {
@@ -152,6 +187,7 @@ impl Stencils {
                 }
                 let count = range.len();
                 let m = normal_matrix(nb, i, h);
+                *normal = pack(&m);
                 let full = if count >= 6 {
                     Cholesky::new(m).and_then(|ch| {
                         let c = cholesky_condition(&ch);
@@ -314,7 +350,7 @@ pub fn constrained_row(
         l /= scale;
         gl /= scale;
     }
-    let mut m = normal_matrix(nb, i, h) + l * l.transpose();
+    let mut m = unpack(&st.normal[i]) + l * l.transpose();
     let mut nrow = None;
     if let Some((n, q)) = row.neumann {
         let nv = Vector6::new(0.0, n[0], n[1], 0.0, 0.0, 0.0);
