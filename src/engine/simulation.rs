@@ -130,6 +130,8 @@ pub struct Simulation {
     stages: Vec<&'static str>,
     stage_seconds: Vec<f64>,
     pressure_assembly_seconds: f64,
+    /// Factorisation seconds spent before the first step (the initial pressure).
+    setup_factor_seconds: f64,
     // Step work arrays, reused.
     nb: Neighbours,
     st: Stencils,
@@ -167,6 +169,7 @@ impl Simulation {
             sim.ensure_lists();
             sim.material();
             sim.initial_pressure()?;
+            sim.setup_factor_seconds = sim.pressure_solver.factor_seconds;
         }
         Ok(sim)
     }
@@ -235,6 +238,7 @@ impl Simulation {
             stages,
             stage_seconds: vec![0.0; nst],
             pressure_assembly_seconds: 0.0,
+            setup_factor_seconds: 0.0,
             nb: Neighbours::default(),
             st: Stencils::default(),
             lists_valid: false,
@@ -272,7 +276,8 @@ impl Simulation {
 
     /// Seconds spent per stage so far, aligned with [`Self::stages`], followed by the split of
     /// the pressure stage (`pressure.assembly`, `pressure.factorisation`, and the Krylov
-    /// iterations as `pressure.iterations`).
+    /// iterations as `pressure.iterations`), and `setup.factorisation`, the factorisation of the
+    /// initial pressure before the first step (outside every stage).
     pub fn stage_seconds(&self) -> Vec<(&'static str, f64)> {
         let mut v: Vec<(&'static str, f64)> = self
             .stages
@@ -286,13 +291,14 @@ impl Simulation {
             .position(|s| *s == stage::PRESSURE)
             .map(|k| self.stage_seconds[k])
             .unwrap_or(0.0);
-        let fact = self.pressure_solver.factor_seconds;
+        let fact = (self.pressure_solver.factor_seconds - self.setup_factor_seconds).max(0.0);
         v.push(("pressure.assembly", self.pressure_assembly_seconds));
         v.push(("pressure.factorisation", fact));
         v.push((
             "pressure.iterations",
             (total - self.pressure_assembly_seconds - fact).max(0.0),
         ));
+        v.push(("setup.factorisation", self.setup_factor_seconds));
         v
     }
 
