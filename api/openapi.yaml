@@ -83,12 +83,38 @@ paths:
           $ref: "#/components/responses/Unauthorized"
   /api/v1/report:
     get:
-      summary: The latest validation report (`report.json` in the data dir, else `docs/report.json`).
+      summary: The latest validation report.
+      description: |
+        `report.json` of the report directory (`MENISCUS_REPORT_DIR`, default `DATA_DIR/report`),
+        as written by `meniscus validate --out DIR`: per case and resolution the parameters,
+        particles, steps, wall and CPU seconds, status (with the reason of a run that diverged),
+        every error and exact value, the case's metrics with target and met, the measured orders,
+        and the list of plots (`plots[].file`, served by `/api/v1/report/{file}`). Peer codes'
+        cases carry their `code` name. 404 when no report has been written.
       responses:
         "200":
           description: The report as stored.
           content:
-            application/json: {}
+            application/json:
+              schema: {$ref: "#/components/schemas/Report"}
+        "401":
+          $ref: "#/components/responses/Unauthorized"
+        "404":
+          $ref: "#/components/responses/NotFound"
+  /api/v1/report/{file}:
+    get:
+      summary: One plot of the validation report (an SVG named in `plots[].file`).
+      parameters:
+        - name: file
+          in: path
+          required: true
+          description: Plot file name, `NAME.svg` (letters, digits, `_`, `-`, `.`); anything else is a 404.
+          schema: {type: string, pattern: "^[A-Za-z0-9_][A-Za-z0-9_.-]*\\.svg$"}
+      responses:
+        "200":
+          description: The plot.
+          content:
+            image/svg+xml: {}
         "401":
           $ref: "#/components/responses/Unauthorized"
         "404":
@@ -336,6 +362,87 @@ components:
         application/json:
           schema: {$ref: "#/components/schemas/Error"}
   schemas:
+    Report:
+      type: object
+      required: [format, generated, machine, version, quick, threads, cases]
+      properties:
+        format: {type: integer, description: Report format version (1).}
+        generated: {type: string, description: "When it was measured, UTC ISO 8601."}
+        machine:
+          type: object
+          properties:
+            cpu: {type: string}
+            cores: {type: integer}
+            os: {type: string}
+        version: {type: string}
+        quick: {type: boolean, description: The quick (small-resolution) case list.}
+        threads: {type: integer, description: Threads per run.}
+        total_wall_seconds: {type: number}
+        plots:
+          type: array
+          items:
+            type: object
+            properties:
+              file: {type: string}
+              title: {type: string}
+        cases:
+          type: array
+          items:
+            type: object
+            properties:
+              id: {type: string, description: "Case id, e.g. static-drop, sessile-60; the same for every code."}
+              title: {type: string}
+              code: {type: string, description: "meniscus, or a peer code (gerris, pysph)."}
+              setup: {type: string}
+              resolution_name: {type: string, description: "What the resolution counts, e.g. R/dx."}
+              metrics:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    key: {type: string}
+                    unit: {type: string, enum: [relative, degrees, box_width, absolute]}
+                    target: {type: number, description: "met when |error| <= target"}
+                    source: {type: string}
+              runs:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    resolution: {type: number}
+                    params: {type: object}
+                    status: {type: string, enum: [completed, diverged, cancelled, failed]}
+                    reason: {type: string}
+                    particles: {type: integer}
+                    wall_particles: {type: integer}
+                    steps: {type: integer}
+                    time: {type: number, description: Simulated time reached (s).}
+                    wall_seconds: {type: number}
+                    cpu_seconds: {type: [number, "null"]}
+                    metrics:
+                      type: array
+                      items:
+                        type: object
+                        properties:
+                          key: {type: string}
+                          error: {type: [number, "null"]}
+                          met: {type: boolean}
+                    errors: {type: object}
+                    exact: {type: object}
+                    measured: {type: object}
+                    angle_history:
+                      type: array
+                      description: "[t (s), left angle, right angle (deg)] per output record"
+                      items: {type: array}
+              orders:
+                type: array
+                items:
+                  type: object
+                  properties:
+                    metric: {type: string}
+                    order: {type: [number, "null"]}
+                    pairwise: {type: array, items: {type: [number, "null"]}}
+                    points: {type: integer}
     Error:
       type: object
       required: [error]

@@ -2,7 +2,7 @@
 //!
 //! Layers: [`scene`] (the input format, validated field by field), [`engine`] (the numerics,
 //! no I/O beyond what it is given), [`cases`] (exact answers), [`output`] (files of a run),
-//! [`service`] (HTTP/WebSocket job server).
+//! [`service`] (HTTP/WebSocket job server), [`validate`] (the accuracy report).
 
 // Index loops over axes and rows mirror the formulas they implement.
 #![allow(clippy::needless_range_loop)]
@@ -12,6 +12,7 @@ pub mod engine;
 pub mod output;
 pub mod scene;
 pub mod service;
+pub mod validate;
 
 pub use engine::{EngineError, Simulation};
 pub use scene::{Scene, SceneError};

@@ -71,6 +71,37 @@ enum Cmd {
         #[arg(long)]
         checkpoint_every: Option<u64>,
     },
+    /// Run the validation cases at several resolutions and write the accuracy report
+    /// (report.json, report.csv, report.md, SVG plots).
+    Validate {
+        /// Cases by id or prefix (static-drop, square-drop, oscillating-drop, sessile,
+        /// sessile-60, sessile-gravity, container, ...); every case when none is given.
+        cases: Vec<String>,
+        /// The quick list: smaller resolutions and shorter runs (a few minutes).
+        #[arg(long)]
+        quick: bool,
+        /// Output directory (the service serves DATA_DIR/report).
+        #[arg(long, default_value = "validation")]
+        out: PathBuf,
+        /// Also write the Markdown report here (e.g. docs/VALIDATION.md), images linked relative to it.
+        #[arg(long)]
+        doc: Option<PathBuf>,
+        /// A peer code's results in the report format (bench/peers/...); repeatable.
+        #[arg(long = "peer")]
+        peers: Vec<PathBuf>,
+        /// Rewrite the report from this report.json (with --peer files merged) instead of running.
+        #[arg(long)]
+        from: Option<PathBuf>,
+        /// Threads per run.
+        #[arg(long, default_value_t = 1)]
+        threads: usize,
+        /// List the cases (with --quick: the quick ones) and exit.
+        #[arg(long)]
+        list: bool,
+        /// No progress lines.
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Print a built-in scene as JSON.
     Preset {
         /// Preset name.
@@ -182,6 +213,27 @@ fn real_main() -> anyhow::Result<ExitCode> {
             rt.block_on(meniscus::service::serve(c))?;
             Ok(ExitCode::SUCCESS)
         }
+        Cmd::Validate {
+            cases,
+            quick,
+            out,
+            doc,
+            peers,
+            from,
+            threads,
+            list,
+            quiet,
+        } => validate_cmd(
+            cases,
+            quick,
+            &out,
+            doc.as_deref(),
+            &peers,
+            from.as_deref(),
+            threads,
+            list,
+            quiet,
+        ),
         Cmd::Presets => {
             for p in presets::list() {
                 println!("{:16} {}", p.name, p.description);
@@ -221,4 +273,80 @@ fn real_main() -> anyhow::Result<ExitCode> {
             }
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn validate_cmd(
+    cases: Vec<String>,
+    quick: bool,
+    out: &std::path::Path,
+    doc: Option<&std::path::Path>,
+    peers: &[PathBuf],
+    from: Option<&std::path::Path>,
+    threads: usize,
+    list: bool,
+    quiet: bool,
+) -> anyhow::Result<ExitCode> {
+    use meniscus::validate;
+    let all = if quick {
+        validate::quick_cases()
+    } else {
+        validate::full_cases()
+    };
+    let specs = validate::select(all, &cases)?;
+    if list {
+        for s in &specs {
+            let res: Vec<String> = s.resolutions.iter().map(|r| r.to_string()).collect();
+            println!(
+                "{:18} {} = {}  metrics: {}",
+                s.id,
+                s.resolution_name,
+                res.join(", "),
+                s.metrics
+                    .iter()
+                    .map(|m| format!("{} <= {} {}", m.key, m.target, m.unit.label()))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            );
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut report = match from {
+        Some(path) => validate::Report::read(path)?,
+        None => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.max(1))
+                .build()
+                .context("starting the thread pool")?;
+            // The report so far is written after every case: a long run interrupted keeps
+            // what it measured.
+            let mut partial = |r: &validate::Report| {
+                let mut r = r.clone();
+                validate::write_report(&mut r, out, None)
+            };
+            pool.install(|| validate::run_all(&specs, quick, threads.max(1), !quiet, &mut partial))?
+        }
+    };
+    let peer_reports = peers
+        .iter()
+        .map(|p| validate::Report::read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    report.merge_peers(peer_reports);
+    validate::write_report(&mut report, out, doc)?;
+    let (mut met, mut all_metrics, mut not_completed) = (0, 0, 0);
+    for c in report.cases.iter().filter(|c| c.code == "meniscus") {
+        for r in &c.runs {
+            not_completed += usize::from(r.status != "completed");
+            for m in &r.metrics {
+                all_metrics += 1;
+                met += usize::from(m.met);
+            }
+        }
+    }
+    eprintln!(
+        "validation report in {}: {met} of {all_metrics} targets met, {not_completed} runs not completed, {:.0} s",
+        out.display(),
+        report.total_wall_seconds
+    );
+    Ok(ExitCode::SUCCESS)
 }

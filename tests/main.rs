@@ -2,3 +2,4 @@
 
 mod engine;
 mod service;
+mod validate;

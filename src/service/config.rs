@@ -41,6 +41,9 @@ pub struct Config {
     pub event_capacity: usize,
     /// Rayon threads per job (`MENISCUS_THREADS_PER_JOB`, default cores / workers, at least 1).
     pub threads_per_job: usize,
+    /// Directory of the validation report served at `/api/v1/report` (`MENISCUS_REPORT_DIR`,
+    /// default `DATA_DIR/report`; write it with `meniscus validate --out DIR`).
+    pub report_dir: Option<PathBuf>,
 }
 
 impl Default for Config {
@@ -60,6 +63,7 @@ impl Default for Config {
             lease: Duration::from_secs(30),
             event_capacity: super::jobs::EVENT_CAPACITY,
             threads_per_job: 0,
+            report_dir: None,
         }
     }
 }
@@ -115,6 +119,9 @@ impl Config {
         if let Some(v) = env_parse("MENISCUS_THREADS_PER_JOB")? {
             c.threads_per_job = v;
         }
+        if let Some(v) = env_parse::<String>("MENISCUS_REPORT_DIR")? {
+            c.report_dir = Some(PathBuf::from(v));
+        }
         Ok(c)
     }
 
@@ -142,6 +149,13 @@ impl Config {
             self.threads_per_job = (cores / self.workers).max(1);
         }
         Ok(self)
+    }
+
+    /// Where the validation report is read from: `report_dir`, else `DATA_DIR/report`.
+    pub fn report_dir(&self) -> PathBuf {
+        self.report_dir
+            .clone()
+            .unwrap_or_else(|| self.data_dir.join("report"))
     }
 
     /// The scene limits of a job.

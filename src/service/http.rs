@@ -69,6 +69,11 @@ pub const ROUTES: &[Route] = &[
         make: || get(report),
     },
     Route {
+        method: "GET",
+        path: "/api/v1/report/{file}",
+        make: || get(report_file),
+    },
+    Route {
         method: "POST",
         path: "/api/v1/jobs",
         make: || post(create_job),
@@ -228,16 +233,41 @@ async fn list_presets() -> Json<Value> {
     Json(json!({"presets": presets::list()}))
 }
 
+/// The latest validation report: `report.json` of the report directory
+/// ([`super::Config::report_dir`]), 404 when there is none.
 async fn report(State(st): State<AppState>) -> Result<Response, ApiError> {
-    for path in [
-        st.config.data_dir.join("report.json"),
-        "docs/report.json".into(),
-    ] {
-        if let Ok(bytes) = tokio::fs::read(&path).await {
-            return Ok(([(header::CONTENT_TYPE, "application/json")], bytes).into_response());
-        }
+    let path = st.config.report_dir().join("report.json");
+    match tokio::fs::read(&path).await {
+        Ok(bytes) => Ok(([(header::CONTENT_TYPE, "application/json")], bytes).into_response()),
+        Err(e) if e.kind() == std::io::ErrorKind::NotFound => Err(ApiError::NotFound(
+            "no validation report: run `meniscus validate --out DATA_DIR/report` (or set MENISCUS_REPORT_DIR)".into(),
+        )),
+        Err(e) => Err(ApiError::Internal(format!("reading the report: {e}"))),
     }
-    Err(ApiError::NotFound("no validation report yet".into()))
+}
+
+/// A plot of the report (`NAME.svg`, letters, digits, `_`, `-` and `.` only, no path).
+async fn report_file(
+    State(st): State<AppState>,
+    path: Result<Path<String>, PathRejection>,
+) -> Result<Response, ApiError> {
+    let Path(name) = path.map_err(|_| ApiError::NotFound("no such plot".into()))?;
+    let ok = name.ends_with(".svg")
+        && !name.starts_with('.')
+        && name
+            .chars()
+            .all(|c| c.is_ascii_alphanumeric() || matches!(c, '_' | '-' | '.'));
+    if !ok {
+        return Err(ApiError::NotFound(format!(
+            "no plot '{name}' (plots are NAME.svg)"
+        )));
+    }
+    match tokio::fs::read(st.config.report_dir().join(&name)).await {
+        Ok(bytes) => Ok(([(header::CONTENT_TYPE, "image/svg+xml")], bytes).into_response()),
+        Err(_) => Err(ApiError::NotFound(format!(
+            "no plot '{name}' in the report"
+        ))),
+    }
 }
 
 /// Read a body up to `limit` bytes: 413 past it, without reading the rest.

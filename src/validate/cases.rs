@@ -1,0 +1,183 @@
+//! The validation case lists. Targets come from the physics issues (#3 surface tension,
+//! #4 wetting); each metric says which. Resolutions are chosen so that the full list runs in
+//! about 40 minutes on one core of the 2-core reference machine and the quick list in a few
+//! minutes: below R0/dx = 8 (sessile) and W/dx = 16 (container) the contact-angle diagnostics
+//! find too few contour points to fit a circle, so those are the smallest resolutions used.
+
+use std::collections::BTreeMap;
+
+use serde_json::{json, Value};
+
+use super::{CaseSpec, MetricSpec, Unit};
+
+fn metric(key: &str, unit: Unit, target: f64, source: &str) -> MetricSpec {
+    MetricSpec {
+        key: key.into(),
+        unit,
+        target,
+        source: source.into(),
+    }
+}
+
+fn params(p: &[(&str, Value)]) -> BTreeMap<String, Value> {
+    p.iter().map(|(k, v)| (k.to_string(), v.clone())).collect()
+}
+
+/// The sessile-drop contact angles of the sweep (deg).
+pub const SESSILE_ANGLES: [f64; 5] = [30.0, 60.0, 90.0, 120.0, 150.0];
+
+struct Plan {
+    static_drop: Vec<f64>,
+    square: Vec<f64>,
+    square_end: f64,
+    oscillating: Vec<f64>,
+    sessile: Vec<f64>,
+    sessile_angles: Vec<f64>,
+    sessile_end_times: f64,
+    container: Vec<f64>,
+    container_end_times: f64,
+}
+
+fn build(plan: Plan) -> Vec<CaseSpec> {
+    let mut v = vec![
+        CaseSpec {
+            id: "static-drop".into(),
+            title: "Static drop, R = 0.25, sigma = 1, equal densities, La = 12000, 10 viscous times: Laplace pressure jump sigma / R".into(),
+            preset: "static-drop".into(),
+            params: params(&[]),
+            resolution_name: "R/dx".into(),
+            resolutions: plan.static_drop,
+            metrics: vec![
+                metric("pressure_jump", Unit::Relative, 0.01, "#3: 1 % at R/dx = 20 (goal 0.3 % at 12.5)"),
+                metric("capillary_number", Unit::Absolute, 1e-4, "#3: Ca_sp < 1e-4 after 10 viscous times (goal 1e-6)"),
+                metric("liquid_area", Unit::Relative, 0.01, "#3: area conserved within 1 %"),
+            ],
+            record_angles: false,
+        },
+        CaseSpec {
+            id: "square-drop".into(),
+            title: "Square drop a = 0.4 relaxing to a circle, sigma = 1, mu = 0.05, t = end: radius a / sqrt(pi)".into(),
+            preset: "square-drop".into(),
+            params: params(&[("end", json!(plan.square_end))]),
+            resolution_name: "a/(2 dx)".into(),
+            resolutions: plan.square,
+            metrics: vec![
+                metric("radius", Unit::Relative, 0.01, "#3: final radius within 1 %"),
+                metric("pressure_jump", Unit::Relative, 0.02, "#3: pressure jump within 2 %"),
+            ],
+            record_angles: false,
+        },
+        CaseSpec {
+            id: "oscillating-drop".into(),
+            title: "Oscillating drop, mode 2, 5 % amplitude, nu = 1e-3, 1.1 periods: 2D inviscid period".into(),
+            preset: "oscillating-drop".into(),
+            params: params(&[
+                ("v0", json!(0)),
+                ("amplitude", json!(0.05)),
+                ("periods", json!(1.1)),
+                ("kinematic_viscosity", json!(0.001)),
+            ]),
+            resolution_name: "R/dx".into(),
+            resolutions: plan.oscillating,
+            metrics: vec![metric("period", Unit::Relative, 0.02, "#3: period within 2 % (goal 0.5 %)")],
+            record_angles: false,
+        },
+    ];
+    for &theta in &plan.sessile_angles {
+        v.push(CaseSpec {
+            id: format!("sessile-{theta}"),
+            title: format!(
+                "Sessile drop from a half-disc, theta = {theta} deg, no gravity, equal densities, {} reference times: circular cap of the same area",
+                plan.sessile_end_times
+            ),
+            preset: "sessile-drop".into(),
+            params: params(&[
+                ("theta", json!(theta)),
+                ("end_times", json!(plan.sessile_end_times)),
+            ]),
+            resolution_name: "R0/dx".into(),
+            resolutions: plan.sessile.clone(),
+            metrics: vec![
+                metric("contact_angle", Unit::Degrees, 2.0, "#4: within 2 deg for 30..150 (worse of left and right)"),
+                metric("base_width", Unit::Relative, 0.02, "#4: base width within 2 % of the cap"),
+                metric("height", Unit::Relative, 0.02, "#4: height within 2 % of the cap"),
+                metric("liquid_area", Unit::Relative, 0.01, "#4: area conserved within 1 %"),
+            ],
+            record_angles: true,
+        });
+    }
+    v.push(CaseSpec {
+        id: "sessile-gravity".into(),
+        title: format!(
+            "Sessile drop, theta = 90 deg, Bond number 1 (gravity towards the wall, on the drop density), equal densities, {} reference times: Young-Laplace shape of the same area",
+            plan.sessile_end_times
+        ),
+        preset: "sessile-drop".into(),
+        params: params(&[
+            ("theta", json!(90)),
+            ("bond", json!(1)),
+            ("end_times", json!(plan.sessile_end_times)),
+        ]),
+        resolution_name: "R0/dx".into(),
+        resolutions: plan.sessile.clone(),
+        metrics: vec![
+            metric("height", Unit::Relative, 0.03, "#4: height within 3 % of the Young-Laplace shape"),
+            metric("base_width", Unit::Relative, 0.03, "#4 (height target applied to the width)"),
+            metric("contact_angle", Unit::Degrees, 2.0, "#4: within 2 deg"),
+        ],
+        record_angles: true,
+    });
+    for theta in [60.0, 120.0] {
+        v.push(CaseSpec {
+            id: format!("container-{theta}"),
+            title: format!(
+                "Container, both side walls at {theta} deg, no gravity, {} reference times: circular meniscus, depth W (1 - sin theta) / (2 cos theta)",
+                plan.container_end_times
+            ),
+            preset: "container".into(),
+            params: params(&[
+                ("theta", json!(theta)),
+                ("end_times", json!(plan.container_end_times)),
+            ]),
+            resolution_name: "W/dx".into(),
+            resolutions: plan.container.clone(),
+            metrics: vec![
+                metric("meniscus_depth", Unit::BoxWidth, 0.01, "#4: meniscus depth within 0.01 W"),
+                metric("contact_angle", Unit::Degrees, 2.0, "#4: within 2 deg"),
+            ],
+            record_angles: false,
+        });
+    }
+    v
+}
+
+/// The full case list (docs/VALIDATION.md).
+pub fn full_cases() -> Vec<CaseSpec> {
+    build(Plan {
+        static_drop: vec![8.0, 10.0, 14.0, 20.0],
+        square: vec![6.0, 8.0, 10.0],
+        square_end: 1.0,
+        oscillating: vec![8.0, 10.0, 12.0],
+        sessile: vec![8.0, 10.0, 12.0],
+        sessile_angles: SESSILE_ANGLES.to_vec(),
+        sessile_end_times: 6.0,
+        container: vec![16.0, 20.0, 24.0],
+        container_end_times: 6.0,
+    })
+}
+
+/// The quick case list: every case, smaller resolutions and shorter runs (a few minutes on
+/// two cores; the errors are those of the small resolutions and short times).
+pub fn quick_cases() -> Vec<CaseSpec> {
+    build(Plan {
+        static_drop: vec![8.0, 10.0, 12.0],
+        square: vec![4.0, 5.0, 6.0],
+        square_end: 0.5,
+        oscillating: vec![6.0, 7.0, 8.0],
+        sessile: vec![8.0, 9.0, 10.0],
+        sessile_angles: vec![30.0, 90.0, 150.0],
+        sessile_end_times: 2.0,
+        container: vec![16.0, 17.0, 18.0],
+        container_end_times: 2.0,
+    })
+}

@@ -1,0 +1,507 @@
+//! The report format: `report.json` (this module's types, serde both ways, so peers' files and
+//! earlier reports read back), `report.csv` (one line per run and metric) and `report.md`.
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+use serde_json::Value;
+
+use super::{fit_order, pairwise_orders, CaseSpec, MetricSpec, ValidateError};
+
+/// Version of the report format.
+pub const FORMAT: u32 = 1;
+
+/// The machine a report was measured on.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Machine {
+    /// CPU model (`/proc/cpuinfo`).
+    pub cpu: String,
+    /// Logical cores available to the process.
+    pub cores: usize,
+    /// Operating system (`/etc/os-release`) and kernel.
+    pub os: String,
+}
+
+impl Machine {
+    /// Describe this machine (fields unknown on this OS are "unknown").
+    pub fn this() -> Machine {
+        let cpu = std::fs::read_to_string("/proc/cpuinfo")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find(|l| l.starts_with("model name"))
+                    .and_then(|l| l.split_once(':'))
+                    .map(|(_, v)| v.trim().to_string())
+            })
+            .unwrap_or_else(|| "unknown".into());
+        let os = std::fs::read_to_string("/etc/os-release")
+            .ok()
+            .and_then(|s| {
+                s.lines()
+                    .find_map(|l| l.strip_prefix("PRETTY_NAME="))
+                    .map(|v| v.trim_matches('"').to_string())
+            })
+            .unwrap_or_else(|| std::env::consts::OS.to_string());
+        let kernel = std::fs::read_to_string("/proc/sys/kernel/osrelease")
+            .map(|s| format!(", Linux {}", s.trim()))
+            .unwrap_or_default();
+        Machine {
+            cpu,
+            cores: std::thread::available_parallelism().map_or(1, |n| n.get()),
+            os: format!("{os}{kernel}"),
+        }
+    }
+}
+
+/// One metric of one run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct MetricResult {
+    /// Metric key (see [`MetricSpec::key`]).
+    pub key: String,
+    /// Signed error in the metric's unit; None when the run did not complete or the quantity
+    /// could not be measured.
+    pub error: Option<f64>,
+    /// |error| <= target.
+    pub met: bool,
+}
+
+/// One run: a case at one resolution.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct RunReport {
+    /// The preset's resolution parameter.
+    pub resolution: f64,
+    /// Every preset parameter given (resolution included).
+    pub params: BTreeMap<String, Value>,
+    /// `completed`, `diverged`, `failed` or `cancelled`.
+    pub status: String,
+    /// Why it did not complete.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<String>,
+    /// Fluid particles (grid cells for a grid code).
+    pub particles: usize,
+    /// Wall particles.
+    #[serde(default)]
+    pub wall_particles: usize,
+    /// Time steps taken.
+    pub steps: u64,
+    /// Simulated time reached (s).
+    pub time: f64,
+    /// Wall-clock seconds of the run.
+    pub wall_seconds: f64,
+    /// CPU seconds of the run (user + system), where known.
+    #[serde(default)]
+    pub cpu_seconds: Option<f64>,
+    /// The case's metrics.
+    pub metrics: Vec<MetricResult>,
+    /// Every error of the summary (relative unless stated in the case's metrics).
+    #[serde(default)]
+    pub errors: BTreeMap<String, Option<f64>>,
+    /// Exact values.
+    #[serde(default)]
+    pub exact: BTreeMap<String, Option<f64>>,
+    /// The final diagnostics record.
+    #[serde(default)]
+    pub measured: BTreeMap<String, Option<f64>>,
+    /// (t in s, left angle, right angle in degrees) at every output record, for cases that
+    /// record angles.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub angle_history: Vec<[Option<f64>; 3]>,
+}
+
+impl RunReport {
+    /// The error of a metric (None when missing).
+    pub fn error(&self, key: &str) -> Option<f64> {
+        self.metrics.iter().find(|m| m.key == key)?.error
+    }
+}
+
+/// The measured order of one metric.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct OrderFit {
+    /// Metric key.
+    pub metric: String,
+    /// Least-squares order (minus the slope of ln|error| against ln resolution).
+    pub order: Option<f64>,
+    /// Orders between consecutive resolutions.
+    pub pairwise: Vec<Option<f64>>,
+    /// Points used by the least-squares fit.
+    pub points: usize,
+}
+
+/// One case of one code.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct CaseReport {
+    /// Case id; the same id for every code.
+    pub id: String,
+    /// A one-line description.
+    pub title: String,
+    /// `meniscus`, or the peer code's name.
+    pub code: String,
+    /// Preset (ours) or setup (peer) used.
+    #[serde(default)]
+    pub setup: String,
+    /// What the resolution counts.
+    pub resolution_name: String,
+    /// Metrics and targets; the first is plotted.
+    pub metrics: Vec<MetricSpec>,
+    /// Runs, ascending resolution.
+    pub runs: Vec<RunReport>,
+    /// Measured orders, one per metric.
+    pub orders: Vec<OrderFit>,
+}
+
+impl CaseReport {
+    /// A case report from its runs, with the orders fitted.
+    pub fn new(spec: &CaseSpec, code: &str, runs: Vec<RunReport>) -> CaseReport {
+        let mut c = CaseReport {
+            id: spec.id.clone(),
+            title: spec.title.clone(),
+            code: code.to_string(),
+            setup: spec.preset.clone(),
+            resolution_name: spec.resolution_name.clone(),
+            metrics: spec.metrics.clone(),
+            runs,
+            orders: Vec::new(),
+        };
+        c.fit_orders();
+        c
+    }
+
+    /// (Re)compute the orders from the runs.
+    pub fn fit_orders(&mut self) {
+        self.orders = self
+            .metrics
+            .iter()
+            .map(|m| {
+                let pts: Vec<(f64, Option<f64>)> = self
+                    .runs
+                    .iter()
+                    .map(|r| (r.resolution, r.error(&m.key)))
+                    .collect();
+                let ok: Vec<(f64, f64)> = pts
+                    .iter()
+                    .filter_map(|(r, e)| e.filter(|v| *v != 0.0).map(|v| (*r, v)))
+                    .collect();
+                OrderFit {
+                    metric: m.key.clone(),
+                    order: fit_order(&ok),
+                    pairwise: pairwise_orders(&pts),
+                    points: ok.len(),
+                }
+            })
+            .collect();
+    }
+
+    /// The order of a metric.
+    pub fn order(&self, key: &str) -> Option<f64> {
+        self.orders.iter().find(|o| o.metric == key)?.order
+    }
+}
+
+/// A plot of the report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Plot {
+    /// File name next to report.json.
+    pub file: String,
+    /// Caption.
+    pub title: String,
+}
+
+/// The whole report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// [`FORMAT`].
+    pub format: u32,
+    /// When it was measured (UTC, ISO 8601).
+    pub generated: String,
+    /// Where.
+    pub machine: Machine,
+    /// Our version.
+    pub version: String,
+    /// The quick case list (small resolutions) rather than the full one.
+    pub quick: bool,
+    /// Rayon threads per run.
+    pub threads: usize,
+    /// Wall seconds of the whole validation run.
+    pub total_wall_seconds: f64,
+    /// Cases of every code.
+    pub cases: Vec<CaseReport>,
+    /// Plots (filled in when written).
+    #[serde(default)]
+    pub plots: Vec<Plot>,
+}
+
+/// The UTC date and time of a Unix time in seconds, as `YYYY-MM-DDTHH:MM:SSZ`.
+pub fn iso_utc(unix_seconds: u64) -> String {
+    let days = (unix_seconds / 86_400) as i64;
+    let secs = unix_seconds % 86_400;
+    // Civil date from days since 1970-01-01 (H. Hinnant's algorithm).
+    let z = days + 719_468;
+    let era = z.div_euclid(146_097);
+    let doe = z.rem_euclid(146_097);
+    let yoe = (doe - doe / 1460 + doe / 36_524 - doe / 146_096) / 365;
+    let doy = doe - (365 * yoe + yoe / 4 - yoe / 100);
+    let mp = (5 * doy + 2) / 153;
+    let d = doy - (153 * mp + 2) / 5 + 1;
+    let m = if mp < 10 { mp + 3 } else { mp - 9 };
+    let y = yoe + era * 400 + i64::from(m <= 2);
+    format!(
+        "{y:04}-{m:02}-{d:02}T{:02}:{:02}:{:02}Z",
+        secs / 3600,
+        (secs / 60) % 60,
+        secs % 60
+    )
+}
+
+fn fmt_opt(v: Option<f64>, digits: usize) -> String {
+    v.map_or("-".into(), |x| format!("{x:+.digits$e}"))
+}
+
+fn fmt_order(v: Option<f64>) -> String {
+    v.map_or("-".into(), |x| format!("{x:.2}"))
+}
+
+impl Report {
+    /// A report of these cases measured now on this machine.
+    pub fn new(cases: Vec<CaseReport>, quick: bool, threads: usize, total: f64) -> Report {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        Report {
+            format: FORMAT,
+            generated: iso_utc(now),
+            machine: Machine::this(),
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            quick,
+            threads,
+            total_wall_seconds: total,
+            cases,
+            plots: Vec::new(),
+        }
+    }
+
+    /// Parse a report (or a peer's file in the same format).
+    pub fn from_json(text: &str) -> Result<Report, serde_json::Error> {
+        serde_json::from_str(text)
+    }
+
+    /// Read a report file.
+    pub fn read(path: &Path) -> Result<Report, ValidateError> {
+        let p = path.display().to_string();
+        let text = std::fs::read_to_string(path).map_err(|source| ValidateError::Io {
+            path: p.clone(),
+            source,
+        })?;
+        Report::from_json(&text).map_err(|source| ValidateError::Json { path: p, source })
+    }
+
+    /// Add the cases of peer reports (their code names are kept; a peer case replaces an
+    /// earlier one of the same code and id).
+    pub fn merge_peers(&mut self, peers: Vec<Report>) {
+        for p in peers {
+            for mut c in p.cases {
+                c.fit_orders();
+                self.cases.retain(|o| !(o.code == c.code && o.id == c.id));
+                self.cases.push(c);
+            }
+        }
+    }
+
+    /// Case ids in first-seen order.
+    pub fn case_ids(&self) -> Vec<String> {
+        let mut ids: Vec<String> = Vec::new();
+        for c in &self.cases {
+            if !ids.contains(&c.id) {
+                ids.push(c.id.clone());
+            }
+        }
+        ids
+    }
+
+    /// The CSV: one line per run and metric.
+    pub fn to_csv(&self) -> String {
+        let mut s = String::from(
+            "case,code,resolution_name,resolution,status,particles,steps,time_s,wall_seconds,cpu_seconds,metric,unit,error,target,met,order,reason\n",
+        );
+        for c in &self.cases {
+            for r in &c.runs {
+                for (m, spec) in r.metrics.iter().zip(&c.metrics) {
+                    let reason = r
+                        .reason
+                        .as_deref()
+                        .unwrap_or("")
+                        .replace('"', "'")
+                        .replace('\n', " ");
+                    let _ = writeln!(
+                        s,
+                        "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
+                        c.id,
+                        c.code,
+                        c.resolution_name,
+                        r.resolution,
+                        r.status,
+                        r.particles,
+                        r.steps,
+                        r.time,
+                        r.wall_seconds,
+                        r.cpu_seconds.map_or(String::new(), |v| v.to_string()),
+                        m.key,
+                        spec.unit.label(),
+                        m.error.map_or(String::new(), |v| v.to_string()),
+                        spec.target,
+                        m.met,
+                        c.order(&m.key).map_or(String::new(), |v| v.to_string()),
+                        reason
+                    );
+                }
+            }
+        }
+        s
+    }
+
+    /// The Markdown report; images are linked as `{image_prefix}{file}`.
+    pub fn to_markdown(&self, image_prefix: &str) -> String {
+        let mut s = String::new();
+        let _ = writeln!(s, "# Validation report\n");
+        let _ = writeln!(
+            s,
+            "Measured {} on {} ({} cores; {}), meniscus {}, {} rayon thread(s) per run, {} case list, {:.0} s wall in all.\n",
+            self.generated,
+            self.machine.cpu,
+            self.machine.cores,
+            self.machine.os,
+            self.version,
+            self.threads,
+            if self.quick { "the QUICK (small-resolution)" } else { "the full" },
+            self.total_wall_seconds
+        );
+        let _ = writeln!(
+            s,
+            "`met` = |error| <= target at that resolution. Errors are signed: relative (`rel`), degrees (`deg`), fractions of the box width (`W`) or absolute (`abs`). A run that did not complete shows its status and reason and has no error.\n"
+        );
+        let _ = writeln!(s, "## Summary (the plotted metric of each case)\n");
+        let _ = writeln!(
+            s,
+            "| case | code | resolution | particles | steps | wall s | CPU s | status | metric | error | target | met |"
+        );
+        let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|---|---|---:|---:|---|");
+        for c in &self.cases {
+            let Some(spec) = c.metrics.first() else {
+                continue;
+            };
+            for r in &c.runs {
+                let m = r.metrics.first();
+                let _ =
+                    writeln!(
+                    s,
+                    "| {} | {} | {} = {} | {} | {} | {:.2} | {} | {} | {} ({}) | {} | {} | {} |",
+                    c.id,
+                    c.code,
+                    c.resolution_name,
+                    r.resolution,
+                    r.particles,
+                    r.steps,
+                    r.wall_seconds,
+                    r.cpu_seconds.map_or("-".into(), |v| format!("{v:.2}")),
+                    r.status,
+                    spec.key,
+                    spec.unit.label(),
+                    fmt_opt(m.and_then(|m| m.error), 2),
+                    spec.target,
+                    if m.is_some_and(|m| m.met) { "yes" } else { "**no**" }
+                );
+            }
+        }
+        let _ = writeln!(s, "\n## Convergence orders\n");
+        let _ = writeln!(
+            s,
+            "Least-squares order = minus the slope of ln|error| against ln(resolution) over the completed runs; pairwise = between consecutive resolutions. An order is only meaningful while the error is above its noise floor.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| case | code | metric | resolutions | order (LS) | pairwise |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---:|---|");
+        for c in &self.cases {
+            for o in &c.orders {
+                let res: Vec<String> = c.runs.iter().map(|r| r.resolution.to_string()).collect();
+                let pw: Vec<String> = o.pairwise.iter().map(|v| fmt_order(*v)).collect();
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} |",
+                    c.id,
+                    c.code,
+                    o.metric,
+                    res.join(", "),
+                    fmt_order(o.order),
+                    pw.join(", ")
+                );
+            }
+        }
+        if !self.plots.is_empty() {
+            let _ = writeln!(s, "\n## Plots\n");
+            for p in &self.plots {
+                let _ = writeln!(
+                    s,
+                    "### {}\n\n![{}]({}{})\n",
+                    p.title, p.title, image_prefix, p.file
+                );
+            }
+        }
+        let _ = writeln!(s, "## Every metric\n");
+        let _ = writeln!(
+            s,
+            "| case | code | resolution | status | metric | unit | error | target | met | target source |"
+        );
+        let _ = writeln!(s, "|---|---|---:|---|---|---|---:|---:|---|---|");
+        for c in &self.cases {
+            for r in &c.runs {
+                for (m, spec) in r.metrics.iter().zip(&c.metrics) {
+                    let _ = writeln!(
+                        s,
+                        "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} |",
+                        c.id,
+                        c.code,
+                        r.resolution,
+                        r.status,
+                        m.key,
+                        spec.unit.label(),
+                        fmt_opt(m.error, 3),
+                        spec.target,
+                        if m.met { "yes" } else { "**no**" },
+                        spec.source
+                    );
+                }
+            }
+        }
+        let failed: Vec<String> = self
+            .cases
+            .iter()
+            .flat_map(|c| {
+                c.runs
+                    .iter()
+                    .filter(|r| r.status != "completed")
+                    .map(move |r| {
+                        format!(
+                            "- {} ({}) at {} = {}: {}: {}",
+                            c.id,
+                            c.code,
+                            c.resolution_name,
+                            r.resolution,
+                            r.status,
+                            r.reason.as_deref().unwrap_or("no reason given")
+                        )
+                    })
+            })
+            .collect();
+        if !failed.is_empty() {
+            let _ = writeln!(s, "\n## Runs that did not complete\n");
+            for f in failed {
+                let _ = writeln!(s, "{f}");
+            }
+        }
+        s
+    }
+}
