@@ -22,6 +22,9 @@ fi
 
 data="$(mktemp -d)"
 log="$data/server.log"
+# A small validation report where the server looks for one (DATA_DIR/report), for the page's
+# report table and plots: the static drop at three small resolutions (a few seconds).
+"$CARGO_TARGET_DIR/release/meniscus" validate static-drop --resolutions 6,8,10 --quiet --out "$data/data/report" 2>"$data/validate.log" || { cat "$data/validate.log" >&2; exit 1; }
 "$CARGO_TARGET_DIR/release/meniscus" serve --addr 127.0.0.1:0 --data-dir "$data/data" --workers 1 >"$log" 2>&1 &
 server=$!
 cleanup() {

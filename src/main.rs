@@ -92,6 +92,9 @@ enum Cmd {
         /// Rewrite the report from this report.json (with --peer files merged) instead of running.
         #[arg(long)]
         from: Option<PathBuf>,
+        /// Run every selected case at these resolutions instead (comma-separated).
+        #[arg(long, value_delimiter = ',')]
+        resolutions: Vec<f64>,
         /// Threads per run.
         #[arg(long, default_value_t = 1)]
         threads: usize,
@@ -220,6 +223,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             doc,
             peers,
             from,
+            resolutions,
             threads,
             list,
             quiet,
@@ -230,6 +234,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             doc.as_deref(),
             &peers,
             from.as_deref(),
+            &resolutions,
             threads,
             list,
             quiet,
@@ -283,6 +288,7 @@ fn validate_cmd(
     doc: Option<&std::path::Path>,
     peers: &[PathBuf],
     from: Option<&std::path::Path>,
+    resolutions: &[f64],
     threads: usize,
     list: bool,
     quiet: bool,
@@ -293,7 +299,14 @@ fn validate_cmd(
     } else {
         validate::full_cases()
     };
-    let specs = validate::select(all, &cases)?;
+    let mut specs = validate::select(all, &cases)?;
+    if !resolutions.is_empty() {
+        let mut r = resolutions.to_vec();
+        r.sort_by(f64::total_cmp);
+        for s in &mut specs {
+            s.resolutions.clone_from(&r);
+        }
+    }
     if list {
         for s in &specs {
             let res: Vec<String> = s.resolutions.iter().map(|r| r.to_string()).collect();

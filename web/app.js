@@ -5,7 +5,7 @@
 const $ = (id) => document.getElementById(id);
 const state = {
   presets: [], jobId: null, ws: null, meta: null, frame: null, diags: [],
-  frames: [], finished: false, framesDrawn: 0, anglePlot: null, diagPlot: null,
+  frames: [], finished: false, framesDrawn: 0, anglePlot: null, diagPlot: null, report: null,
 };
 window.meniscus = state; // for the browser test and for curious users
 
@@ -259,6 +259,49 @@ async function submit() {
   } catch (e) { msg.className = "msg error"; msg.textContent = e.message; }
 }
 
+// ---------- validation report (GET /api/v1/report, written by `meniscus validate`) ----------
+function esc(t) { return String(t).replace(/[&<>"]/g, (c) => ({ "&": "&amp;", "<": "&lt;", ">": "&gt;", '"': "&quot;" })[c]); }
+function fmtErr(v) { return v == null ? "-" : (v >= 0 ? "+" : "") + v.toExponential(2); }
+async function loadReport() {
+  const meta = $("report-meta"), body = document.querySelector("#report-table tbody"), plots = $("report-plots");
+  let rep;
+  try { rep = await api("/api/v1/report"); } catch (e) {
+    state.report = null;
+    meta.textContent = "no validation report on this server (" + e.message + ")";
+    body.innerHTML = ""; plots.innerHTML = "";
+    return;
+  }
+  state.report = rep;
+  meta.textContent = `measured ${rep.generated} on ${rep.machine.cpu} (${rep.machine.cores} cores), meniscus ${rep.version}, ` +
+    `${rep.quick ? "quick" : "full"} case list, ${Math.round(rep.total_wall_seconds)} s in all; met = |error| <= target`;
+  const rows = [];
+  for (const c of rep.cases) {
+    const m = c.metrics[0];
+    if (!m) continue;
+    const order = (c.orders.find((o) => o.metric === m.key) || {}).order;
+    for (const r of c.runs) {
+      const mr = r.metrics[0] || {};
+      rows.push(`<tr class="${r.status === "completed" ? "" : "not-completed"}" data-case="${esc(c.id)}" title="${esc(r.reason || "")}">` +
+        `<td>${esc(c.id)}</td><td>${esc(c.code)}</td><td>${esc(c.resolution_name)} = ${r.resolution}</td><td>${r.particles}</td><td>${r.steps}</td>` +
+        `<td>${r.wall_seconds.toFixed(2)}</td><td>${r.cpu_seconds == null ? "-" : r.cpu_seconds.toFixed(2)}</td><td>${esc(r.status)}</td>` +
+        `<td>${esc(m.key)} (${esc(m.unit)})</td><td>${fmtErr(mr.error)}</td><td>${m.target}</td>` +
+        `<td class="${mr.met ? "met" : "miss"}">${mr.met ? "yes" : "no"}</td><td>${order == null ? "-" : order.toFixed(2)}</td></tr>`);
+    }
+  }
+  body.innerHTML = rows.join("");
+  // Plots through fetch (the bearer token goes in a header, which an <img src> cannot send).
+  plots.innerHTML = "";
+  for (const p of rep.plots || []) {
+    try {
+      const buf = await api("/api/v1/report/" + encodeURIComponent(p.file));
+      const img = document.createElement("img");
+      img.alt = p.title; img.title = p.title; img.dataset.file = p.file;
+      img.src = URL.createObjectURL(new Blob([buf], { type: "image/svg+xml" }));
+      plots.appendChild(img);
+    } catch (e) { /* a plot missing from the directory: the table still shows */ }
+  }
+}
+
 // ---------- start ----------
 async function init() {
   $("token").value = localStorage.getItem("meniscus-token") || "";
@@ -280,5 +323,7 @@ async function init() {
   } catch (e) { $("submit-msg").textContent = e.message; }
   refreshJobs();
   setInterval(refreshJobs, 1500);
+  $("report-reload").onclick = loadReport;
+  loadReport();
 }
 init();

@@ -107,6 +107,18 @@ try {
   // The job list shows it as completed.
   await page.waitForFunction((id) => { const b = document.querySelector(`tr[data-id="${id}"] .badge`); return b && b.textContent === "completed"; }, jobId, { timeout: 10000 })
     .then(() => check(true, "job list row shows completed"), () => check(false, "job list row shows completed"));
+  // The validation report (scripts/browser-test.sh writes a small one into the data dir):
+  // the table has a row per run with its status and met column, and the plots are loaded.
+  await page.waitForFunction(() => window.meniscus.report && document.querySelectorAll("#report-table tbody tr").length > 0, null, { timeout: 10000 });
+  const rep = await page.evaluate(() => ({
+    rows: [...document.querySelectorAll("#report-table tbody tr")].map((r) => [...r.cells].map((c) => c.textContent)),
+    runs: window.meniscus.report.cases.reduce((n, c) => n + c.runs.length, 0),
+    plots: window.meniscus.report.plots.length,
+  }));
+  check(rep.rows.length === rep.runs && rep.rows.every((r) => r[0] === "static-drop" && ["yes", "no"].includes(r[11])),
+    `report table: ${rep.rows.length} runs (${rep.rows.map((r) => r[2] + " " + r[7] + " " + r[9] + " " + r[11]).join("; ")})`);
+  await page.waitForFunction((n) => document.querySelectorAll("#report-plots img").length === n && [...document.querySelectorAll("#report-plots img")].every((i) => i.complete && i.naturalWidth > 0), rep.plots, { timeout: 10000 })
+    .then(() => check(rep.plots >= 3, `report plots shown (${rep.plots})`), () => check(false, "report plots shown"));
   if (SHOT) await page.screenshot({ path: SHOT, fullPage: true });
 } catch (e) {
   failures++;
