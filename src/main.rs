@@ -92,6 +92,9 @@ enum Cmd {
         /// Rewrite the report from this report.json (with --peer files merged) instead of running.
         #[arg(long)]
         from: Option<PathBuf>,
+        /// A note for the top of the Markdown report; repeatable.
+        #[arg(long = "note")]
+        notes: Vec<String>,
         /// Run every selected case at these resolutions instead (comma-separated).
         #[arg(long, value_delimiter = ',')]
         resolutions: Vec<f64>,
@@ -224,6 +227,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             peers,
             from,
             resolutions,
+            notes,
             threads,
             list,
             quiet,
@@ -235,6 +239,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             &peers,
             from.as_deref(),
             &resolutions,
+            &notes,
             threads,
             list,
             quiet,
@@ -289,6 +294,7 @@ fn validate_cmd(
     peers: &[PathBuf],
     from: Option<&std::path::Path>,
     resolutions: &[f64],
+    notes: &[String],
     threads: usize,
     list: bool,
     quiet: bool,
@@ -340,11 +346,19 @@ fn validate_cmd(
             pool.install(|| validate::run_all(&specs, quick, threads.max(1), !quiet, &mut partial))?
         }
     };
+    if !resolutions.is_empty() && from.is_none() {
+        report.notes.push(format!(
+            "resolutions set on the command line for every case: {resolutions:?}"
+        ));
+    }
+    report.notes.extend(notes.iter().cloned());
     let peer_reports = peers
         .iter()
         .map(|p| validate::Report::read(p))
         .collect::<Result<Vec<_>, _>>()?;
     report.merge_peers(peer_reports);
+    let order: Vec<String> = validate::full_cases().into_iter().map(|c| c.id).collect();
+    report.sort_cases(&order);
     validate::write_report(&mut report, out, doc)?;
     let (mut met, mut all_metrics, mut not_completed) = (0, 0, 0);
     for c in report.cases.iter().filter(|c| c.code == "meniscus") {

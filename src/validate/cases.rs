@@ -109,23 +109,23 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
     v.push(CaseSpec {
         id: "sessile-gravity".into(),
         title: format!(
-            "Sessile drop, theta = 90 deg, Bond number 1 (gravity towards the wall, on the drop density), equal densities, {} reference times: Young-Laplace shape of the same area",
+            "Sessile drop, theta = 90 deg, Bond number 1 (gravity towards the wall), density ratio 10, {} reference times: Young-Laplace shape of the same area",
             plan.sessile_end_times
         ),
         preset: "sessile-drop".into(),
         params: params(&[
             ("theta", json!(90)),
             ("bond", json!(1)),
+            ("density_out", json!(0.1)),
             ("end_times", json!(plan.sessile_end_times)),
         ]),
         resolution_name: "R0/dx".into(),
         resolutions: plan.sessile.clone(),
         metrics: vec![
             metric("height", Unit::Relative, 0.03, "#4: height within 3 % of the Young-Laplace shape"),
-            metric("base_width", Unit::Relative, 0.03, "#4 (height target applied to the width)"),
-            metric("contact_angle", Unit::Degrees, 2.0, "#4: within 2 deg"),
+            metric("base_width", Unit::Relative, 0.03, "#4 (the height target applied to the width)"),
         ],
-        record_angles: true,
+        record_angles: false,
     });
     for theta in [60.0, 120.0] {
         v.push(CaseSpec {

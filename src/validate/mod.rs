@@ -530,7 +530,13 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
         out.push((format!("time_{id}.svg"), p.title.clone(), render(&p)));
     }
     let mut angle_series = Vec::new();
-    for c in r.cases.iter().filter(|c| c.code == "meniscus") {
+    // Cases whose angle is a metric (under gravity the shape is no circle: its circle-fit angle
+    // is not the contact angle).
+    for c in r
+        .cases
+        .iter()
+        .filter(|c| c.code == "meniscus" && c.metrics.iter().any(|m| m.key == "contact_angle"))
+    {
         let Some(run) = c.runs.iter().rev().find(|x| !x.angle_history.is_empty()) else {
             continue;
         };

@@ -231,6 +231,9 @@ pub struct Report {
     /// Plots (filled in when written).
     #[serde(default)]
     pub plots: Vec<Plot>,
+    /// Notes shown at the top of the Markdown report (e.g. why this is the quick report).
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub notes: Vec<String>,
 }
 
 /// The UTC date and time of a Unix time in seconds, as `YYYY-MM-DDTHH:MM:SSZ`.
@@ -253,6 +256,29 @@ pub fn iso_utc(unix_seconds: u64) -> String {
         (secs / 60) % 60,
         secs % 60
     )
+}
+
+/// The best (smallest |error|) completed run of a case's plotted metric, and the cheapest run
+/// (CPU seconds, else wall seconds) that meets the target.
+fn best_and_cheapest(c: &CaseReport) -> (Option<&RunReport>, Option<&RunReport>) {
+    let Some(m) = c.metrics.first() else {
+        return (None, None);
+    };
+    let cost = |r: &RunReport| r.cpu_seconds.unwrap_or(r.wall_seconds);
+    let best = c
+        .runs
+        .iter()
+        .filter(|r| r.error(&m.key).is_some())
+        .min_by(|a, b| {
+            let e = |r: &RunReport| r.error(&m.key).map_or(f64::INFINITY, f64::abs);
+            e(a).total_cmp(&e(b))
+        });
+    let cheapest = c
+        .runs
+        .iter()
+        .filter(|r| r.metrics.first().is_some_and(|x| x.met))
+        .min_by(|a, b| cost(a).total_cmp(&cost(b)));
+    (best, cheapest)
 }
 
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
@@ -279,6 +305,7 @@ impl Report {
             total_wall_seconds: total,
             cases,
             plots: Vec::new(),
+            notes: Vec::new(),
         }
     }
 
@@ -309,6 +336,18 @@ impl Report {
         }
     }
 
+    /// Order the cases as `ids` lists them (unknown ids last, in their order), ours before
+    /// peers within a case.
+    pub fn sort_cases(&mut self, ids: &[String]) {
+        let rank = |c: &CaseReport| {
+            (
+                ids.iter().position(|i| *i == c.id).unwrap_or(ids.len()),
+                c.code != "meniscus",
+            )
+        };
+        self.cases.sort_by_key(rank);
+    }
+
     /// Case ids in first-seen order.
     pub fn case_ids(&self) -> Vec<String> {
         let mut ids: Vec<String> = Vec::new();
@@ -318,6 +357,75 @@ impl Report {
             }
         }
         ids
+    }
+
+    /// The side-by-side section of the cases that peers ran too (empty without peers).
+    pub fn peer_markdown(&self) -> String {
+        let mut s = String::new();
+        let shared: Vec<String> = self
+            .case_ids()
+            .into_iter()
+            .filter(|id| self.cases.iter().filter(|c| &c.id == id).count() > 1)
+            .collect();
+        if shared.is_empty() {
+            return s;
+        }
+        let _ = writeln!(s, "## Side by side with peer codes\n");
+        let _ = writeln!(
+            s,
+            "Same case, same machine; cost in CPU seconds (wall where CPU is unknown). `best` = the smallest |error| of any resolution; `cheapest met` = the least costly run within the target.\n"
+        );
+        let _ = writeln!(
+            s,
+            "| case | code | metric | best error | at resolution | its CPU s | cheapest met (CPU s) |"
+        );
+        let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|");
+        let mut verdicts = Vec::new();
+        for id in &shared {
+            let codes: Vec<&CaseReport> = self.cases.iter().filter(|c| &c.id == id).collect();
+            let mut ours_best = None;
+            for c in &codes {
+                let key = c.metrics.first().map_or("", |m| m.key.as_str());
+                let (best, cheap) = best_and_cheapest(c);
+                let cost = |r: &RunReport| r.cpu_seconds.unwrap_or(r.wall_seconds);
+                let be = best.and_then(|r| r.error(key));
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {} | {} | {} |",
+                    id,
+                    c.code,
+                    key,
+                    fmt_opt(be, 2),
+                    best.map_or("-".into(), |r| r.resolution.to_string()),
+                    best.map_or("-".into(), |r| format!("{:.2}", cost(r))),
+                    cheap.map_or("none".into(), |r| format!("{:.2}", cost(r)))
+                );
+                if c.code == "meniscus" {
+                    ours_best = be.map(f64::abs);
+                } else if let Some(theirs) = be.map(f64::abs) {
+                    verdicts.push(match ours_best {
+                        Some(o) if theirs < o => format!(
+                            "{id}: **{} is better** (|error| {theirs:.2e} against our {o:.2e}).",
+                            c.code
+                        ),
+                        Some(o) => format!(
+                            "{id}: meniscus reaches the smaller error ({o:.2e} against {} {theirs:.2e}).",
+                            c.code
+                        ),
+                        None => format!(
+                            "{id}: **{} is better**: it measured {theirs:.2e}, we measured nothing.",
+                            c.code
+                        ),
+                    });
+                }
+            }
+        }
+        s.push('\n');
+        for v in verdicts {
+            let _ = writeln!(s, "- {v}");
+        }
+        s.push('\n');
+        s
     }
 
     /// The CSV: one line per run and metric.
@@ -381,6 +489,42 @@ impl Report {
             s,
             "`met` = |error| <= target at that resolution. Errors are signed: relative (`rel`), degrees (`deg`), fractions of the box width (`W`) or absolute (`abs`). A run that did not complete shows its status and reason and has no error.\n"
         );
+        for n in &self.notes {
+            let _ = writeln!(s, "> **Note:** {n}\n");
+        }
+        let _ = writeln!(s, "## Cases, resolutions and parameters\n");
+        let _ = writeln!(
+            s,
+            "| case | code | resolutions | parameters | description |"
+        );
+        let _ = writeln!(s, "|---|---|---|---|---|");
+        for c in &self.cases {
+            let res: Vec<String> = c.runs.iter().map(|r| r.resolution.to_string()).collect();
+            let params = c.runs.first().map_or(String::new(), |r| {
+                r.params
+                    .iter()
+                    .filter(|(k, _)| k.as_str() != "resolution")
+                    .map(|(k, v)| format!("{k} = {v}"))
+                    .collect::<Vec<_>>()
+                    .join(", ")
+            });
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} = {} | {} | {} |",
+                c.id,
+                c.code,
+                c.resolution_name,
+                res.join(", "),
+                if params.is_empty() {
+                    "preset defaults".into()
+                } else {
+                    params
+                },
+                c.title
+            );
+        }
+        s.push('\n');
+        s.push_str(&self.peer_markdown());
         let _ = writeln!(s, "## Summary (the plotted metric of each case)\n");
         let _ = writeln!(
             s,
