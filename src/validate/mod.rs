@@ -30,7 +30,7 @@ pub use report::{CaseReport, MetricResult, OrderFit, Report, RunReport};
 #[derive(Debug, thiserror::Error)]
 pub enum ValidateError {
     /// A case's preset or parameters were refused.
-    #[error("case {case} at resolution {resolution}: {source}")]
+    #[error("case {case} at resolution {resolution}: the scene is refused")]
     Scene {
         /// Case id.
         case: String,
@@ -43,7 +43,7 @@ pub enum ValidateError {
     #[error("no validation case '{0}' (known: {1})")]
     UnknownCase(String, String),
     /// Reading or writing a report file.
-    #[error("{path}: {source}")]
+    #[error("reading or writing {path}")]
     Io {
         /// File.
         path: String,
@@ -51,7 +51,7 @@ pub enum ValidateError {
         source: std::io::Error,
     },
     /// A report or peer file is not valid report JSON.
-    #[error("{path}: {source}")]
+    #[error("{path} is not a valid report")]
     Json {
         /// File.
         path: String,
@@ -464,6 +464,7 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
                         points: primary(c, cost),
                         dashed: c.code != "meniscus",
                         line_only: false,
+                        colour: None,
                     })
                     .collect(),
             };
@@ -491,6 +492,7 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
                         points: primary(c, &|run| Some(run.resolution)),
                         dashed: c.code != "meniscus",
                         line_only: false,
+                        colour: None,
                     }
                 })
                 .collect(),
@@ -524,6 +526,7 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
                     points: primary(c, &|run| Some(run.wall_seconds)),
                     dashed: c.code != "meniscus",
                     line_only: false,
+                    colour: None,
                 })
                 .collect(),
         };
@@ -540,6 +543,7 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
         let Some(run) = c.runs.iter().rev().find(|x| !x.angle_history.is_empty()) else {
             continue;
         };
+        let group = angle_series.len() / 2;
         for (side, k, dashed) in [("left", 1, false), ("right", 2, true)] {
             angle_series.push(Series {
                 name: format!(
@@ -560,6 +564,7 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
                     .collect(),
                 dashed,
                 line_only: true,
+                colour: Some(group),
             });
         }
     }

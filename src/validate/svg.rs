@@ -15,6 +15,8 @@ pub struct Series {
     pub dashed: bool,
     /// No markers (dense time series).
     pub line_only: bool,
+    /// Palette index (series of one group share a colour); None: the series' position.
+    pub colour: Option<usize>,
 }
 
 /// A plot.
@@ -124,6 +126,9 @@ impl Axis {
             let mut t = Vec::new();
             let mut v = (self.lo / step).ceil() * step;
             while v <= self.hi + 1e-12 * span {
+                if v.abs() < 1e-9 * step {
+                    v = 0.0;
+                }
                 let label = if step >= 1.0 {
                     format!("{v:.0}")
                 } else {
@@ -233,7 +238,7 @@ pub fn render(p: &PlotSpec) -> String {
     );
     // Series.
     for (k, ser) in p.series.iter().enumerate() {
-        let colour = PALETTE[k % PALETTE.len()];
+        let colour = PALETTE[ser.colour.unwrap_or(k) % PALETTE.len()];
         let pts: Vec<(f64, f64)> = ser
             .points
             .iter()

@@ -178,6 +178,7 @@ fn svg_plots_parse_and_carry_their_series() {
                 points: vec![(1.0, 1e-3), (10.0, 1e-4), (100.0, 1e-5)],
                 dashed: false,
                 line_only: false,
+                colour: None,
             },
             Series {
                 // Non-positive and non-finite points have no place on a log axis.
@@ -185,6 +186,7 @@ fn svg_plots_parse_and_carry_their_series() {
                 points: vec![(1.0, 0.0), (2.0, f64::NAN), (3.0, 2e-4), (-1.0, 1.0)],
                 dashed: true,
                 line_only: false,
+                colour: None,
             },
         ],
     };
