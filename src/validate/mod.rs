@@ -403,7 +403,7 @@ fn series_name(c: &CaseReport) -> String {
 
 /// The plots of a report: for each unit of the plotted metrics, |error| against wall time
 /// (log-log) and against resolution with the measured order; one |error| against wall time
-/// per case that has a peer; the contact angle over time of the cases that recorded it
+/// per case that has a peer (against CPU time); the contact angle over time of the cases that recorded it
 /// (finest run of each). Returns (file name, title, SVG text).
 pub fn plots(r: &Report) -> Vec<(String, String, String)> {
     use svg::{render, PlotSpec, Series};
@@ -510,8 +510,8 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
         }
         let u = codes[0].metrics.first().map_or(Unit::Relative, |m| m.unit);
         let p = PlotSpec {
-            title: format!("{id}: |error| against wall time, every code"),
-            x_label: "wall time of the run (s)".into(),
+            title: format!("{id}: |error| against CPU time, every code"),
+            x_label: "CPU time of the run (s; wall where CPU is unknown)".into(),
             y_label: format!(
                 "|{}| of {}",
                 unit_title(u),
@@ -523,7 +523,7 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
                 .iter()
                 .map(|c| Series {
                     name: c.code.clone(),
-                    points: primary(c, &|run| Some(run.wall_seconds)),
+                    points: primary(c, &|run| Some(run.cpu_seconds.unwrap_or(run.wall_seconds))),
                     dashed: c.code != "meniscus",
                     line_only: false,
                     colour: None,

@@ -381,41 +381,54 @@ impl Report {
         );
         let _ = writeln!(s, "|---|---|---|---:|---:|---:|---:|");
         let mut verdicts = Vec::new();
+        let best_of = |c: &CaseReport, key: &str| -> Option<f64> {
+            c.runs
+                .iter()
+                .filter_map(|r| r.error(key).map(f64::abs))
+                .min_by(f64::total_cmp)
+        };
         for id in &shared {
             let codes: Vec<&CaseReport> = self.cases.iter().filter(|c| &c.id == id).collect();
-            let mut ours_best = None;
             for c in &codes {
                 let key = c.metrics.first().map_or("", |m| m.key.as_str());
                 let (best, cheap) = best_and_cheapest(c);
                 let cost = |r: &RunReport| r.cpu_seconds.unwrap_or(r.wall_seconds);
-                let be = best.and_then(|r| r.error(key));
                 let _ = writeln!(
                     s,
                     "| {} | {} | {} | {} | {} | {} | {} |",
                     id,
                     c.code,
                     key,
-                    fmt_opt(be, 2),
+                    fmt_opt(best.and_then(|r| r.error(key)), 2),
                     best.map_or("-".into(), |r| r.resolution.to_string()),
                     best.map_or("-".into(), |r| format!("{:.2}", cost(r))),
                     cheap.map_or("none".into(), |r| format!("{:.2}", cost(r)))
                 );
-                if c.code == "meniscus" {
-                    ours_best = be.map(f64::abs);
-                } else if let Some(theirs) = be.map(f64::abs) {
-                    verdicts.push(match ours_best {
-                        Some(o) if theirs < o => format!(
-                            "{id}: **{} is better** (|error| {theirs:.2e} against our {o:.2e}).",
-                            c.code
+            }
+            // Every metric both codes measured: who reaches the smaller error.
+            let Some(ours) = codes.iter().find(|c| c.code == "meniscus") else {
+                continue;
+            };
+            for peer in codes.iter().filter(|c| c.code != "meniscus") {
+                for m in &peer.metrics {
+                    if !ours.metrics.iter().any(|o| o.key == m.key) {
+                        continue;
+                    }
+                    let (o, t) = (best_of(ours, &m.key), best_of(peer, &m.key));
+                    verdicts.push(match (o, t) {
+                        (Some(o), Some(t)) if t < o => format!(
+                            "{id}, {}: **{} is better** (best |error| {t:.2e} against our {o:.2e}).",
+                            m.key, peer.code
                         ),
-                        Some(o) => format!(
-                            "{id}: meniscus reaches the smaller error ({o:.2e} against {} {theirs:.2e}).",
-                            c.code
+                        (Some(o), Some(t)) => format!(
+                            "{id}, {}: meniscus reaches the smaller error ({o:.2e} against {} {t:.2e}).",
+                            m.key, peer.code
                         ),
-                        None => format!(
-                            "{id}: **{} is better**: it measured {theirs:.2e}, we measured nothing.",
-                            c.code
+                        (None, Some(t)) => format!(
+                            "{id}, {}: **{} is better**: it measured {t:.2e}, we measured nothing.",
+                            m.key, peer.code
                         ),
+                        (_, None) => format!("{id}, {}: {} measured nothing.", m.key, peer.code),
                     });
                 }
             }

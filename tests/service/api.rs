@@ -449,10 +449,16 @@ async fn presets_health_report_and_page() {
     assert_eq!(res["min"], 8.0);
     assert_eq!(list.len(), presets::list().len());
     assert_eq!(s.get("/healthz").await.json()["status"], "ok");
-    // No report yet, then the file in the data dir is served as it is.
+    // No report yet, then the file in DATA_DIR/report is served as it is (tests/validate/
+    // checks a real report).
     let r = s.get("/api/v1/report").await;
-    assert!(r.status == 404 || std::path::Path::new("docs/report.json").exists());
-    std::fs::write(s.dir.path().join("report.json"), br#"{"cases": [1, 2]}"#).expect("write");
+    assert_eq!(r.status, 404);
+    std::fs::create_dir_all(s.dir.path().join("report")).expect("mkdir");
+    std::fs::write(
+        s.dir.path().join("report").join("report.json"),
+        br#"{"cases": [1, 2]}"#,
+    )
+    .expect("write");
     let r = s.get("/api/v1/report").await;
     assert_eq!(r.status, 200);
     assert_eq!(r.json(), json!({"cases": [1, 2]}));

@@ -144,7 +144,10 @@ fn report_round_trips_through_json_and_shows_misses() {
     assert!(md.contains("**no**"));
     // Side by side: the peer's smaller error is said plainly.
     assert!(md.contains("## Side by side with peer codes"), "{md}");
-    assert!(md.contains("static-drop: **gerris is better**"), "{md}");
+    assert!(
+        md.contains("static-drop, pressure_jump: **gerris is better**"),
+        "{md}"
+    );
     let csv = r.to_csv();
     assert_eq!(csv.lines().count(), 1 + 5, "{csv}");
     assert!(csv
