@@ -118,7 +118,9 @@ function makePlots() {
   $("plot-angles").innerHTML = ""; $("plot-diag").innerHTML = "";
   const w = plotWidth();
   state.anglePlot = new uPlot({
-    width: w, height: 200, scales: { x: { time: false } },
+    // At least a 2 degree window: an equilibrium angle steady to 1e-7 deg would otherwise get a
+    // 1e-7 wide axis.
+    width: w, height: 200, scales: { x: { time: false }, y: { range: (u, lo, hi) => (lo == null || hi == null || !isFinite(lo) || !isFinite(hi)) ? [0, 180] : [Math.min(lo, (lo + hi) / 2 - 1) - 0.05 * (hi - lo), Math.max(hi, (lo + hi) / 2 + 1) + 0.05 * (hi - lo)] } },
     series: [{ label: "t (s)" }, { label: "left", stroke: "#2563eb", width: 2 }, { label: "right", stroke: "#dc2626", width: 2 }, { label: "target", stroke: "#6b7280", dash: [6, 4], width: 1.5 }],
     axes: [{ values: fmt }, { label: "degrees", values: fmt }],
   }, [[], [], [], []], $("plot-angles"));

@@ -84,12 +84,14 @@ try {
   });
   check(plotPx > 100, `diagnostics curve drawn (${plotPx} px)`);
   // The contact-angle plot: the heavy layer meets the side walls, the engine reports its
-  // angle there (contact_angle_left), drawn in the left series colour (#2563eb).
+  // angle there (contact_angle_left/right), drawn in the left (#2563eb) or right (#dc2626)
+  // series colour (a flat layer gives both the same angle: the right line covers the left).
   const anglePx = await page.evaluate(() => {
     const c = document.querySelector("#plot-angles canvas");
     const d = c.getContext("2d").getImageData(0, 0, c.width, c.height).data;
     let n = 0;
-    for (let i = 0; i < d.length; i += 4) if (Math.abs(d[i] - 37) < 30 && Math.abs(d[i + 1] - 99) < 30 && Math.abs(d[i + 2] - 235) < 30) n++;
+    const near = (i, r, g, b) => Math.abs(d[i] - r) < 30 && Math.abs(d[i + 1] - g) < 30 && Math.abs(d[i + 2] - b) < 30;
+    for (let i = 0; i < d.length; i += 4) if (near(i, 37, 99, 235) || near(i, 220, 38, 38)) n++;
     return n;
   });
   const angleKeys = await page.evaluate(() => Object.keys(window.meniscus.diags[window.meniscus.diags.length - 1]).filter((k) => /contact_angle/.test(k)));
