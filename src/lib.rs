@@ -12,6 +12,7 @@ pub mod engine;
 pub mod output;
 pub mod scene;
 pub mod service;
+pub mod utc;
 pub mod validate;
 
 pub use engine::{EngineError, Simulation};
