@@ -431,8 +431,7 @@ fn young_laplace(b: f64, lc2: f64, theta: f64) -> Option<(f64, f64, f64)> {
 /// towards the wall, the Young-Laplace shape of that area. Angle errors are in degrees
 /// (absolute); width, height and area errors relative.
 pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
-    let scene = sim.scene().clone();
-    let scene = &scene;
+    let scene = sim.scene();
     let d = sim.domain;
     let mut cv = CaseValues::default();
     let Some(crate::scene::Region {
@@ -501,6 +500,17 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     if scene.gravity_vector().is_none() {
         cv.analytic.push("pressure_jump", sigma / cap_r);
     }
+    cv.errors.push("contact_angle_left", al - theta_deg);
+    cv.errors.push("contact_angle_right", ar - theta_deg);
+    cv.errors.push(
+        "contact_angle_height_width",
+        get("contact_angle_height_width") - theta_deg,
+    );
+    cv.errors
+        .push("base_width", get("base_width") / width - 1.0);
+    cv.errors.push("height", get("height") / height - 1.0);
+    cv.errors
+        .push("liquid_area", get("liquid_area_contour") / area - 1.0);
     // Time to equilibrium: the first output time from which both angles stayed within 1 deg
     // of theta (NaN while they are not within it).
     let dev = (al - theta_deg).abs().max((ar - theta_deg).abs());
@@ -517,17 +527,6 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         "time_to_within_1deg",
         sim.history.get(settled).map_or(f64::NAN, |h| h[0]),
     );
-    cv.errors.push("contact_angle_left", al - theta_deg);
-    cv.errors.push("contact_angle_right", ar - theta_deg);
-    cv.errors.push(
-        "contact_angle_height_width",
-        get("contact_angle_height_width") - theta_deg,
-    );
-    cv.errors
-        .push("base_width", get("base_width") / width - 1.0);
-    cv.errors.push("height", get("height") / height - 1.0);
-    cv.errors
-        .push("liquid_area", get("liquid_area_contour") / area - 1.0);
     cv
 }
 
