@@ -101,14 +101,16 @@ fn contact_angles_of_exact_caps() {
 /// A sessile drop from a half-disc (R0 / dx = 10, no gravity, equal densities, Oh = 0.2) run
 /// for 6 reference times; returns (summary errors by name, final record).
 fn sessile(theta: &str) -> meniscus::engine::run::Summary {
+    run_sessile(&[("theta", theta), ("resolution", "10"), ("end_times", "6")])
+}
+
+/// A `sessile-drop` preset run with these parameters; it must complete and run the wall stage.
+fn run_sessile(sets: &[(&str, &str)]) -> meniscus::engine::run::Summary {
     use meniscus::engine::run::Status;
-    let (s, _, _) = run_scene(&super::support::preset(
-        "sessile-drop",
-        &[("theta", theta), ("resolution", "10"), ("end_times", "6")],
-    ));
+    let (s, _, _) = run_scene(&super::support::preset("sessile-drop", sets));
     assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
     let e = s.errors.as_ref().expect("errors");
-    eprintln!("sessile drop theta {theta}: {:?}", e.values);
+    eprintln!("sessile drop {sets:?}: {:?}", e.values);
     assert!(
         s.stages
             .contains(&meniscus::engine::simulation::stage::WALLS),
@@ -204,23 +206,14 @@ fn sessile_caps_at_30_and_150_hold_their_angle() {
     // thinner than 2 h, a 150 deg base narrower than 2.5 h; the moving line stalls or clumps).
     // Measured: 30: -0.01 / -0.00 deg, width and height 1e-4, area -0.04 %; 150: +0.62 /
     // +0.56 deg, width -1.9 %, height +0.2 %, area -0.16 %.
-    use meniscus::engine::run::Status;
     for theta in ["30", "150"] {
-        let (s, _, _) = run_scene(&super::support::preset(
-            "sessile-drop",
-            &[
-                ("theta", theta),
-                ("initial_angle", theta),
-                ("resolution", "14"),
-                ("end_times", "4"),
-            ],
-        ));
-        assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+        let s = run_sessile(&[
+            ("theta", theta),
+            ("initial_angle", theta),
+            ("resolution", "14"),
+            ("end_times", "4"),
+        ]);
         let e = |k| super::support::error_of(&s, k);
-        eprintln!(
-            "sessile cap {theta}: {:?}",
-            s.errors.as_ref().map(|e| &e.values)
-        );
         assert!(e("contact_angle_left").abs() < 1.0 && e("contact_angle_right").abs() < 1.0);
         assert!(e("base_width").abs() < 0.025 && e("height").abs() < 0.01);
         assert!(e("liquid_area").abs() < 0.01, "{}", e("liquid_area"));
