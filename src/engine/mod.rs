@@ -5,6 +5,7 @@ pub mod checkpoint;
 pub mod diagnostics;
 pub mod domain;
 pub mod frame;
+pub mod guards;
 pub mod least_squares;
 pub mod linear_solver;
 pub mod management;

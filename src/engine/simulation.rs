@@ -10,6 +10,7 @@ use rayon::prelude::*;
 use crate::scene::{PressureScheme, Scene};
 
 use super::domain::{Box2, Vec2};
+use super::guards::{check_spacing, kinetic_energy, EnergyBudget};
 use super::least_squares::{FitQuality, Stencils};
 use super::linear_solver::{PcKind, SolveStats, SystemSolver};
 use super::management::{manage, ManagementStats};
@@ -157,6 +158,8 @@ pub struct Simulation {
     psol: Vec<f64>,
     viscous: Option<Viscous>,
     wetting: Option<Wetting>,
+    /// The energy guard's budget, set at the first step (of a run or a restart).
+    energy: Option<EnergyBudget>,
 }
 
 impl Simulation {
@@ -261,6 +264,7 @@ impl Simulation {
             psol: Vec::new(),
             viscous: viscous_on.then(|| Viscous::new(tol)),
             wetting,
+            energy: None,
         }
     }
 
@@ -439,10 +443,25 @@ impl Simulation {
                 }
             }
         }
+        if let Some(f) = check_spacing(&self.parts, &self.nb, self.dx) {
+            return Err(self.diverged(f.guard, f.detail, Some(f.at)));
+        }
         if self.multiphase {
             self.timed(stage::INTERFACE, |s| s.material());
         } else {
             self.material();
+        }
+        if self.energy.is_none() {
+            let vol = self.particle_area();
+            self.energy = Some(EnergyBudget::new(
+                &self.scene,
+                &self.domain,
+                &self.parts,
+                &self.nb,
+                &self.rho,
+                vol,
+                self.dx,
+            ));
         }
         // Time step.
         let vmax = self.parts.v[nw..]
@@ -613,6 +632,31 @@ impl Simulation {
                 "velocity or pressure is not finite".into(),
                 Some(x),
             ));
+        }
+        // Guard: kinetic energy beyond what the forces can supply (guards.rs).
+        let vol = self.particle_area();
+        if let Some(budget) = self.energy.as_mut() {
+            if let Some(g) = self.gravity {
+                budget.add_gravity_work(&self.parts, &self.rho, vol, g, dt);
+            }
+            let ke = kinetic_energy(&self.parts, &self.rho, vol);
+            let limit = budget.limit();
+            if ke > limit {
+                let i = (nw..n)
+                    .max_by(|&a, &b| {
+                        let (va, vb) = (self.parts.v[a], self.parts.v[b]);
+                        (va[0] * va[0] + va[1] * va[1]).total_cmp(&(vb[0] * vb[0] + vb[1] * vb[1]))
+                    })
+                    .unwrap_or(nw);
+                let x = self.parts.x.get(i).copied();
+                return Err(self.diverged(
+                    "energy",
+                    format!(
+                        "kinetic energy {ke:.3e} J/m exceeds twice what the forces can supply ({limit:.3e} J/m); the fastest particle is here"
+                    ),
+                    x,
+                ));
+            }
         }
         // Motion.
         let t0 = Instant::now();
@@ -871,6 +915,12 @@ impl Simulation {
                 [1.0, 0.0, 0.0, 1.0]
             };
         }
+    }
+
+    /// Area per fluid particle (m^2): the box over the fluid particle count.
+    fn particle_area(&self) -> f64 {
+        let ext = self.domain.extent();
+        ext[0] * ext[1] / self.parts.n_fluid().max(1) as f64
     }
 
     fn diverged(&self, guard: &'static str, detail: String, at: Option<Vec2>) -> EngineError {

@@ -5,6 +5,7 @@ mod checkpoint;
 mod cli;
 mod flows;
 mod fuzz;
+mod guards;
 mod operators;
 mod poisson;
 mod scene;

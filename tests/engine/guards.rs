@@ -1,0 +1,113 @@
+//! The run guards (issue #7): a flow with more kinetic energy than the forces can supply, and
+//! particle spacings that break the least-squares fits, end the run with the guard named.
+
+use meniscus::engine::guards::{check_spacing, CLUMP, COINCIDENT, HOLE};
+use meniscus::engine::neighbours::Neighbours;
+use meniscus::engine::particles::{domain_of, initial_particles};
+use meniscus::EngineError;
+use meniscus::Simulation;
+
+use super::support::preset;
+
+#[test]
+fn energy_guard_stops_a_flow_no_force_can_drive() {
+    // A static drop (sigma 1, R 0.25: about 1.6 J/m of surface energy) given a solid-body
+    // rotation, (omega^2 / 4) int r^2 dA ~ 400 J/m: no force of the scene supplies that, so the
+    // next step must stop with the energy guard, at a place, before any NaN.
+    let scene = preset("static-drop", &[("resolution", "6"), ("jitter", "0")]);
+    let mut sim = Simulation::new(&scene).expect("scene");
+    // The budget is taken at the first step (initial velocities count as supplied energy), so
+    // the energy appears after it, as in a blow-up.
+    sim.step().expect("first step");
+    let c = [0.5, 0.5];
+    for i in sim.parts.n_wall..sim.parts.len() {
+        let x = sim.parts.x[i];
+        sim.parts.v[i] = [-100.0 * (x[1] - c[1]), 100.0 * (x[0] - c[0])];
+    }
+    match sim.step() {
+        Err(EngineError::Diverged {
+            guard,
+            position,
+            detail,
+            ..
+        }) => {
+            assert_eq!(guard, "energy", "{detail}");
+            let p = position.expect("a place");
+            assert!(p.iter().all(|v| v.is_finite()));
+        }
+        other => panic!("expected the energy guard, got {other:?}"),
+    }
+    // The same scene at rest runs on.
+    let mut sim = Simulation::new(&scene).expect("scene");
+    for _ in 0..3 {
+        sim.step().expect("a drop at rest is not a blow-up");
+    }
+}
+
+#[test]
+fn spacing_guards_name_coincident_clumped_and_hole() {
+    let scene = preset("static-drop", &[("resolution", "8"), ("jitter", "0")]);
+    let dom = domain_of(&scene);
+    let base = initial_particles(&scene);
+    let dx = scene.spacing;
+    let h = scene.smoothing_factor * dx;
+    let check = |parts: &meniscus::engine::particles::Particles| {
+        let mut nb = Neighbours::default();
+        nb.build(&dom, &parts.x, h);
+        check_spacing(parts, &nb, dx)
+    };
+    assert_eq!(check(&base), None, "a lattice is well spaced");
+    let nw = base.n_wall;
+    let mid = nw + base.n_fluid() / 2;
+    // Two particles on top of each other.
+    let mut p = base.clone();
+    p.x[mid + 1] = [p.x[mid][0] + 0.5 * COINCIDENT * dx, p.x[mid][1]];
+    assert_eq!(check(&p).map(|f| f.guard), Some("coincident_particles"));
+    // One in ten fluid particles pulled next to a neighbour: clumping (one pair is not).
+    let mut p = base.clone();
+    p.x[mid + 1] = [p.x[mid][0] + 0.5 * CLUMP * dx, p.x[mid][1]];
+    assert_eq!(check(&p), None, "one close pair is not clumping");
+    for i in (nw..p.len() - 1).step_by(10) {
+        let xi = p.x[i];
+        let j = (nw..p.len())
+            .filter(|&j| j != i)
+            .min_by(|&a, &b| {
+                let d = |k: usize| (p.x[k][0] - xi[0]).powi(2) + (p.x[k][1] - xi[1]).powi(2);
+                d(a).total_cmp(&d(b))
+            })
+            .expect("a neighbour");
+        let xj = p.x[j];
+        let f = 0.5 * CLUMP * dx / ((xj[0] - xi[0]).hypot(xj[1] - xi[1]));
+        p.x[j] = [xi[0] + f * (xj[0] - xi[0]), xi[1] + f * (xj[1] - xi[1])];
+    }
+    assert_eq!(check(&p).map(|f| f.guard), Some("clumping"));
+    // A hole: every fluid particle within 1.5 HOLE dx of the centre taken out, except one left
+    // alone in the middle.
+    let c = [
+        0.5 * (dom.min[0] + dom.max[0]),
+        0.5 * (dom.min[1] + dom.max[1]),
+    ];
+    let lone = (nw..base.len())
+        .min_by(|&a, &b| {
+            let d = |k: usize| (base.x[k][0] - c[0]).powi(2) + (base.x[k][1] - c[1]).powi(2);
+            d(a).total_cmp(&d(b))
+        })
+        .expect("a centre particle");
+    let xc = base.x[lone];
+    let keep: Vec<usize> = (0..base.len())
+        .filter(|&i| {
+            i < nw
+                || i == lone
+                || (base.x[i][0] - xc[0]).hypot(base.x[i][1] - xc[1]) >= 1.5 * HOLE * dx
+        })
+        .collect();
+    let mut p = base.clone();
+    p.x = keep.iter().map(|&i| base.x[i]).collect();
+    p.v = keep.iter().map(|&i| base.v[i]).collect();
+    p.p = keep.iter().map(|&i| base.p[i]).collect();
+    p.phase = keep.iter().map(|&i| base.phase[i]).collect();
+    p.phi = keep.iter().map(|&i| base.phi[i]).collect();
+    let f = check(&p).expect("a hole");
+    assert_eq!(f.guard, "hole", "{}", f.detail);
+    assert!((f.at[0] - xc[0]).abs() < 1e-12 && (f.at[1] - xc[1]).abs() < 1e-12);
+}
