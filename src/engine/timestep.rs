@@ -1,8 +1,12 @@
 //! Adaptive time step (METHOD.md 7): the smallest of the active limits wins.
 //!     motion:   dt <= C_cfl h / max|v|
 //!     gravity:  dt <= 0.25 sqrt(h / |g|)
-//!     capillary: dt <= 0.5 sqrt(rho_mean dx^3 / (2 pi sigma)), rho_mean the mean of the extreme
-//!               phase densities (Brackbill; 0.5 as in the shared studies)
+//!     capillary: dt <= 0.5 sqrt(rho_mean / rho_max) sqrt(rho_mean dx^3 / (2 pi sigma)),
+//!               rho_mean the mean of the extreme phase densities (Brackbill; 0.5 as in the shared
+//!               studies). The factor sqrt(rho_mean / rho_max) (1 at equal densities, 1/sqrt(2)
+//!               at large ratios) is measured, not derived: a water/air sessile drop at 90 deg
+//!               (ratio 830, R0/dx 10) grew a gas-side current and blew up after ~1000 steps
+//!               at 0.5, and held (max|v| 0.02 m/s over 5 capillary times) at 0.36.
 //!     cap:      dt <= time.dt_max, and never past the next output time.
 //! The viscous limit does not apply: viscosity is implicit.
 
@@ -70,7 +74,10 @@ pub fn choose_dt(
             .iter()
             .map(|p| p.density)
             .fold(f64::INFINITY, f64::min);
-        dt = 0.5 * (0.5 * (rmax + rmin) * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt();
+        let rmean = 0.5 * (rmax + rmin);
+        dt = 0.5
+            * (rmean / rmax).sqrt()
+            * (rmean * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt();
         lim = DtLimit::Capillary;
     }
     if vmax > 0.0 && scene.time.cfl * h / vmax < dt {

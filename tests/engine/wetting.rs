@@ -219,3 +219,79 @@ fn sessile_caps_at_30_and_150_hold_their_angle() {
         assert!(e("liquid_area").abs() < 0.01, "{}", e("liquid_area"));
     }
 }
+
+/// A 1 mm water drop in air (SI: rho 1000 / 1.2 kg/m^3, mu 1e-3 / 1.8e-5 Pa s, sigma
+/// 0.072 N/m; Oh = 3.7e-3, density ratio 833, viscosity ratio 56) on the floor, 5 capillary
+/// times sqrt(rho R0^3 / sigma) = 3.7 ms each unless `sets` says otherwise.
+fn water_air_sessile(theta: &str, sets: &[(&str, &str)]) -> meniscus::engine::run::Summary {
+    let mut all = vec![
+        ("theta", theta),
+        ("initial_angle", theta),
+        ("radius", "1e-3"),
+        ("sigma", "0.072"),
+        ("density_in", "1000"),
+        ("density_out", "1.2"),
+        ("viscosity_in", "1e-3"),
+        ("viscosity_out", "1.8e-5"),
+        ("resolution", "10"),
+        ("end_times", "5"),
+    ];
+    all.extend_from_slice(sets);
+    run_sessile(&all)
+}
+
+#[test]
+fn water_air_sessile_drops_at_30_and_90_hold() {
+    // Issue #7: water/air sessile drops must complete. Caps started at equilibrium, R0/dx = 10.
+    // Before the capillary step carried sqrt(rho_mean / rho_max), the 90 deg drop grew a
+    // gas-side current (max|v| 0.005 -> 0.14 m/s) and blew up after ~1100 steps. Measured:
+    // 30: -0.016 / -0.014 deg, width 1e-4, height -3e-4, area -0.07 %, max|v| 1.5e-4 m/s;
+    // 90: +1.10 / +0.25 deg, width -0.8 %, height +0.4 %, area -0.18 %, max|v| 0.019 m/s.
+    let s = water_air_sessile("30", &[]);
+    let e = |k| super::support::error_of(&s, k);
+    assert!(e("contact_angle_left").abs() < 0.1 && e("contact_angle_right").abs() < 0.1);
+    assert!(e("base_width").abs() < 0.002 && e("height").abs() < 0.002);
+    assert!(e("liquid_area").abs() < 0.002);
+    let s = water_air_sessile("90", &[]);
+    let e = |k| super::support::error_of(&s, k);
+    assert!(
+        e("contact_angle_left").abs() < 1.5 && e("contact_angle_right").abs() < 1.5,
+        "{} {}",
+        e("contact_angle_left"),
+        e("contact_angle_right")
+    );
+    assert!(e("base_width").abs() < 0.012 && e("height").abs() < 0.007);
+    assert!(e("liquid_area").abs() < 0.003);
+}
+
+#[test]
+fn water_air_sessile_drop_at_150_holds() {
+    // R0/dx = 14 (at 10 the 150 deg base is narrower than 2.5 h and the drop lifts off, as at
+    // equal densities), 4 capillary times. Measured: +0.35 / +0.35 deg, width -0.95 %,
+    // height +0.01 %, area -0.16 %.
+    let s = water_air_sessile("150", &[("resolution", "14"), ("end_times", "4")]);
+    let e = |k| super::support::error_of(&s, k);
+    assert!(e("contact_angle_left").abs() < 0.7 && e("contact_angle_right").abs() < 0.7);
+    assert!(e("base_width").abs() < 0.015 && e("height").abs() < 0.005);
+    assert!(e("liquid_area").abs() < 0.003);
+}
+
+#[test]
+fn water_air_drop_of_1_mm_under_gravity() {
+    // A 1 mm water drop (R0 of the half-disc of the same area) at 60 deg under gravity, Bond
+    // rho g R0^2 / sigma = 0.136 (g = 9.8 m/s^2), from the cap: the height against the exact
+    // first integral (CASES.md), 0.784 mm here (2 % below the cap without gravity). The circle
+    // fit does not apply to a drop flattened by gravity; the local angle at the contact line
+    // does. Measured: height +0.03 %, width +0.8 %, local angles 58.6 / 59.3 deg (circle fit
+    // 57.9 / 58.1), area -0.14 %.
+    let s = water_air_sessile("60", &[("bond", "0.136")]);
+    let e = |k| super::support::error_of(&s, k);
+    assert!(e("height").abs() < 0.003, "{}", e("height"));
+    assert!(e("base_width").abs() < 0.012, "{}", e("base_width"));
+    assert!(e("liquid_area").abs() < 0.003);
+    let v = serde_json::to_value(&s).expect("summary");
+    for k in ["contact_angle_local_left", "contact_angle_local_right"] {
+        let a = v["final"][k].as_f64().expect(k);
+        assert!((a - 60.0).abs() < 2.0, "{k} {a}");
+    }
+}
