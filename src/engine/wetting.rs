@@ -16,7 +16,7 @@
 //! The contact line needs slip to move (METHOD.md 6a: a no-slip wall pins it): wall particles
 //! within `contact_line_slip` h of the zero level are free-slip for the step.
 
-use nalgebra::{DMatrix, DVector};
+use nalgebra::{SMatrix, SVector};
 
 use super::domain::Vec2;
 use super::least_squares::kernel;
@@ -257,8 +257,15 @@ impl Wetting {
     /// its zero along the wall (Newton from the wall particle, then from the zero of the fit's
     /// tangent line), and the fit again with m . grad P(x_c) = 0; returns P(0).
     fn fit(&self, parts: &Particles, reach: f64, k: usize, nrm: Vec2, th: f64) -> Option<f64> {
-        let mut m = DMatrix::<f64>::zeros(k + 1, k + 1);
-        let mut r = DVector::<f64>::zeros(k + 1);
+        // Fixed 11 x 11 storage (no allocation per wall particle): basis terms 0..k, identity
+        // rows and zero right-hand sides for the unused terms k..10 (they decouple and solve to
+        // zero), the contact-point condition in row and column 10.
+        const B: usize = 10;
+        let mut m = SMatrix::<f64, 11, 11>::zeros();
+        let mut r = SVector::<f64, 11>::zeros();
+        for a in k..B {
+            m[(a, a)] = 1.0;
+        }
         for &(j, o) in &self.gather {
             let d = [o[0] / reach, o[1] / reach];
             let w = kernel(d[0] * d[0] + d[1] * d[1]);
@@ -271,11 +278,11 @@ impl Wetting {
                 }
             }
         }
-        let mk = m.view((0, 0), (k, k)).into_owned();
-        let rk = r.rows(0, k).into_owned();
+        let mk: SMatrix<f64, B, B> = m.fixed_view::<B, B>(0, 0).into_owned();
+        let rk: SVector<f64, B> = r.fixed_rows::<B>(0).into_owned();
         let a0 = mk.cholesky()?.solve(&rk);
         let mut coef = [0.0; 10];
-        coef[..k].copy_from_slice(a0.as_slice());
+        coef[..k].copy_from_slice(&a0.as_slice()[..k]);
         let tan = [-nrm[1], nrm[0]];
         let c = match self.placement {
             Placement::WallParticle => [0.0, 0.0],
@@ -318,8 +325,8 @@ impl Wetting {
         ];
         for a in 0..k {
             let g = mv[0] * gx[a] + mv[1] * gy[a];
-            m[(a, k)] = g;
-            m[(k, a)] = g;
+            m[(a, B)] = g;
+            m[(B, a)] = g;
         }
         let sol = m.lu().solve(&r)?;
         let v = sol[0];
