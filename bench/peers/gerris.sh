@@ -1,7 +1,11 @@
 #!/usr/bin/env bash
-# Install Gerris from Debian (if missing) and run it on the static drop at 16^2, 32^2 and 64^2
-# cells; writes bench/peers/results/gerris.json in meniscus's report format, which
+# Install Gerris from Debian (if missing) and run it on meniscus's validation cases; writes
+# bench/peers/results/gerris.json in meniscus's report format, which
 # scripts/validation-report.sh merges onto the report's plots. Needs root for apt-get.
+#   bench/peers/gerris.sh                 static drop (16^2..64^2 cells) and sessile drops
+#   bench/peers/gerris.sh static [LEVEL...]   the static drop only (default levels 4 5 6)
+#   bench/peers/gerris.sh sessile [ARGS...]   the sessile drops only (gerris_sessile.py --help)
+# Each part replaces its own cases in gerris.json and keeps the others.
 set -euo pipefail
 root="$(cd "$(dirname "$0")/../.." && pwd)"
 cd "$root"
@@ -9,4 +13,15 @@ if ! command -v gerris2D >/dev/null 2>&1; then
   apt-get update -qq
   DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends gerris libgfs-dev openmpi-bin
 fi
-nice -n 10 python3 bench/peers/gerris_static_drop.py bench/peers/results/gerris.json "$@"
+out=bench/peers/results/gerris.json
+part="${1:-all}"
+[ $# -gt 0 ] && shift
+case "$part" in
+  static) nice -n 10 python3 bench/peers/gerris_static_drop.py "$out" "$@" ;;
+  sessile) nice -n 10 python3 bench/peers/gerris_sessile.py --out "$out" "$@" ;;
+  all)
+    nice -n 10 python3 bench/peers/gerris_static_drop.py "$out"
+    nice -n 10 python3 bench/peers/gerris_sessile.py --out "$out"
+    ;;
+  *) echo "usage: $0 [static [LEVEL...] | sessile [ARGS...]]" >&2; exit 2 ;;
+esac

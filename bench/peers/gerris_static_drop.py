@@ -168,6 +168,14 @@ def main():
             "orders": [],
         }],
     }
+    # Keep the other cases of the file (bench/peers/gerris_sessile.py writes the sessile drops).
+    try:
+        with open(out) as f:
+            others = [c for c in json.load(f)["cases"] if c["id"] != "static-drop"]
+    except (OSError, ValueError, KeyError):
+        others = []
+    report["cases"] = report["cases"] + others
+    report["total_wall_seconds"] = sum(r["wall_seconds"] for c in report["cases"] for r in c["runs"])
     os.makedirs(os.path.dirname(out) or ".", exist_ok=True)
     with open(out, "w") as f:
         json.dump(report, f, indent=1)
