@@ -351,7 +351,12 @@ fn validate_cmd(
             "resolutions set on the command line for every case: {resolutions:?}"
         ));
     }
-    report.notes.extend(notes.iter().cloned());
+    // A note given again (a re-render with --from) is not repeated.
+    for n in notes {
+        if !report.notes.contains(n) {
+            report.notes.push(n.clone());
+        }
+    }
     let peer_reports = peers
         .iter()
         .map(|p| validate::Report::read(p))

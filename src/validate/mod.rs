@@ -404,7 +404,7 @@ fn series_name(c: &CaseReport) -> String {
 /// The plots of a report: for each unit of the plotted metrics, |error| against wall time
 /// (log-log) and against resolution with the measured order; one |error| against wall time
 /// per case that has a peer (against CPU time); the contact angle over time of the cases that recorded it
-/// (finest run of each). Returns (file name, title, SVG text).
+/// (finest run of each; ours and the peers' on separate plots). Returns (file name, title, SVG text).
 pub fn plots(r: &Report) -> Vec<(String, String, String)> {
     use svg::{render, PlotSpec, Series};
     let mut out = Vec::new();
@@ -578,6 +578,44 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
             series: angle_series,
         };
         out.push(("contact_angle_time.svg".into(), p.title.clone(), render(&p)));
+    }
+    // The peers' angle histories (finest run of each case), on a plot of their own.
+    let peer_series: Vec<Series> = r
+        .cases
+        .iter()
+        .filter(|c| c.code != "meniscus" && c.metrics.iter().any(|m| m.key == "contact_angle"))
+        .filter_map(|c| {
+            let run = c.runs.iter().rev().find(|x| !x.angle_history.is_empty())?;
+            Some(Series {
+                name: format!(
+                    "{} ({}) {} = {}",
+                    c.id, c.code, c.resolution_name, run.resolution
+                ),
+                points: run
+                    .angle_history
+                    .iter()
+                    .filter_map(|h| Some((h[0]?, h[1]?)))
+                    .collect(),
+                dashed: false,
+                line_only: true,
+                colour: None,
+            })
+        })
+        .collect();
+    if !peer_series.is_empty() {
+        let p = PlotSpec {
+            title: "Contact angle over time, peer codes (finest resolution of each case)".into(),
+            x_label: "time (s)".into(),
+            y_label: "contact angle (deg)".into(),
+            x_log: false,
+            y_log: false,
+            series: peer_series,
+        };
+        out.push((
+            "contact_angle_time_peers.svg".into(),
+            p.title.clone(),
+            render(&p),
+        ));
     }
     out
 }

@@ -264,6 +264,11 @@ fn best_and_cheapest(c: &CaseReport) -> (Option<&RunReport>, Option<&RunReport>)
     (best, cheapest)
 }
 
+/// The noise of a run's metric: `errors["{key}_noise"]` where the peer's output fluctuates.
+fn noise(r: &RunReport, key: &str) -> Option<f64> {
+    r.errors.get(&format!("{key}_noise")).copied().flatten()
+}
+
 fn fmt_opt(v: Option<f64>, digits: usize) -> String {
     v.map_or("-".into(), |x| format!("{x:+.digits$e}"))
 }
@@ -356,7 +361,7 @@ impl Report {
         let _ = writeln!(s, "## Side by side with peer codes\n");
         let _ = writeln!(
             s,
-            "Same case, same machine; cost in CPU seconds (wall where CPU is unknown). `best` = the smallest |error| of any resolution; `cheapest met` = the least costly run within the target.\n"
+            "Same case, same machine; cost in CPU seconds (wall where CPU is unknown). `best` = the smallest |error| of any resolution (`± n` = that run's noise, where the code's output fluctuates: the standard deviation over the averaged outputs); `cheapest met` = the least costly run within the target.\n"
         );
         let _ = writeln!(
             s,
@@ -382,7 +387,10 @@ impl Report {
                     id,
                     c.code,
                     key,
-                    fmt_opt(best.and_then(|r| r.error(key)), 2),
+                    fmt_opt(best.and_then(|r| r.error(key)), 2)
+                        + &best
+                            .and_then(|r| noise(r, key))
+                            .map_or(String::new(), |n| format!(" ± {n:.1e}")),
                     best.map_or("-".into(), |r| r.resolution.to_string()),
                     best.map_or("-".into(), |r| format!("{:.2}", cost(r))),
                     cheap.map_or("none".into(), |r| format!("{:.2}", cost(r)))
@@ -398,27 +406,79 @@ impl Report {
                         continue;
                     }
                     let (o, t) = (best_of(ours, &m.key), best_of(peer, &m.key));
+                    // A peer's best error below its own noise is luck of the average.
+                    let within_noise = peer
+                        .runs
+                        .iter()
+                        .filter(|r| r.error(&m.key).is_some_and(|e| Some(e.abs()) == t))
+                        .find_map(|r| noise(r, &m.key))
+                        .filter(|n| t.is_some_and(|t| *n > t))
+                        .map_or(String::new(), |n| {
+                            format!(
+                                "; {}'s best error is within its noise ± {n:.1e}: not resolved",
+                                peer.code
+                            )
+                        });
                     verdicts.push(match (o, t) {
                         (Some(o), Some(t)) if t < o => format!(
-                            "{id}, {}: **{} is better** (best |error| {t:.2e} against our {o:.2e}).",
+                            "{id}, {}: **{} is better** (best |error| {t:.2e} against our {o:.2e})",
                             m.key, peer.code
                         ),
                         (Some(o), Some(t)) => format!(
-                            "{id}, {}: meniscus reaches the smaller error ({o:.2e} against {} {t:.2e}).",
+                            "{id}, {}: meniscus reaches the smaller error ({o:.2e} against {} {t:.2e})",
                             m.key, peer.code
                         ),
                         (None, Some(t)) => format!(
-                            "{id}, {}: **{} is better**: it measured {t:.2e}, we measured nothing.",
+                            "{id}, {}: **{} is better**: it measured {t:.2e}, we measured nothing",
                             m.key, peer.code
                         ),
-                        (_, None) => format!("{id}, {}: {} measured nothing.", m.key, peer.code),
-                    });
+                        (_, None) => format!("{id}, {}: {} measured nothing", m.key, peer.code),
+                    } + &within_noise
+                        + ".");
+                    // Cost: who meets the target (the plotted metric) for less CPU.
+                    if ours.metrics.first().map(|x| &x.key) == Some(&m.key) {
+                        let cost = |r: &RunReport| r.cpu_seconds.unwrap_or(r.wall_seconds);
+                        let (oc, pc) = (best_and_cheapest(ours).1, best_and_cheapest(peer).1);
+                        verdicts.push(match (oc, pc) {
+                            (Some(o), Some(p)) if cost(p) < cost(o) => format!(
+                                "{id}, {} within its target: **{} is cheaper** ({:.2} CPU s against our {:.2}).",
+                                m.key, peer.code, cost(p), cost(o)
+                            ),
+                            (Some(o), Some(p)) => format!(
+                                "{id}, {} within its target: meniscus is cheaper ({:.2} CPU s against {} {:.2}).",
+                                m.key, cost(o), peer.code, cost(p)
+                            ),
+                            (None, Some(p)) => format!(
+                                "{id}, {} within its target: **only {} meets it** ({:.2} CPU s); no run of ours does.",
+                                m.key, peer.code, cost(p)
+                            ),
+                            (Some(o), None) => format!(
+                                "{id}, {} within its target: only meniscus meets it ({:.2} CPU s); no run of {} does.",
+                                m.key, cost(o), peer.code
+                            ),
+                            (None, None) => format!(
+                                "{id}, {} within its target: neither meniscus nor {} meets it at the resolutions run.",
+                                m.key, peer.code
+                            ),
+                        });
+                    }
                 }
             }
         }
         s.push('\n');
         for v in verdicts {
             let _ = writeln!(s, "- {v}");
+        }
+        s.push('\n');
+        let _ = writeln!(s, "How each peer ran:\n");
+        for id in &shared {
+            for c in self
+                .cases
+                .iter()
+                .filter(|c| &c.id == id && c.code != "meniscus")
+            {
+                let _ = writeln!(s, "- {id} ({}): {} — {}", c.code, c.title, c.setup);
+            }
         }
         s.push('\n');
         s

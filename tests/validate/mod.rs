@@ -155,6 +155,63 @@ fn report_round_trips_through_json_and_shows_misses() {
         .any(|l| l.starts_with("static-drop,gerris,R/dx,16,")));
 }
 
+#[test]
+fn side_by_side_states_noise_cost_and_peer_angle_histories() {
+    let mut r = synthetic_report();
+    // A noisy peer (two schemes as two codes): the best error is within its noise.
+    let mut noisy = run(12.5, Some(0.005), "completed", 0.01);
+    noisy
+        .errors
+        .insert("pressure_jump_noise".into(), Some(0.12));
+    let a = CaseReport::new(
+        &spec("static-drop", Unit::Relative, 0.01),
+        "pysph-adami",
+        vec![run(6.25, Some(0.05), "completed", 0.01), noisy],
+    );
+    let b = CaseReport::new(
+        &spec("static-drop", Unit::Relative, 0.01),
+        "pysph-morris",
+        vec![run(12.5, Some(-0.2), "completed", 0.01)],
+    );
+    // A peer's sessile case with an angle history.
+    let mut ses_spec = spec("sessile-60", Unit::Degrees, 2.0);
+    ses_spec.metrics[0].key = "contact_angle".into();
+    let mut ses_run = run(8.0, Some(0.7), "completed", 2.0);
+    ses_run.metrics[0].key = "contact_angle".into();
+    ses_run.angle_history = vec![
+        [Some(0.0), Some(90.0), Some(90.0)],
+        [Some(1.0), Some(61.0), Some(61.0)],
+    ];
+    let ses = CaseReport::new(&ses_spec, "gerris", vec![ses_run]);
+    r.merge_peers(vec![Report::new(vec![a, b, ses], false, 1, 1.0)]);
+    let md = r.to_markdown("");
+    assert!(md.contains("+5.00e-3 ± 1.2e-1"), "{md}");
+    assert!(
+        md.contains("pysph-adami's best error is within its noise ± 1.2e-1: not resolved"),
+        "{md}"
+    );
+    // No run of ours meets 1 %; the adami run at 12.5 does.
+    assert!(
+        md.contains("static-drop, pressure_jump within its target: **only pysph-adami meets it**"),
+        "{md}"
+    );
+    assert!(
+        md.contains("neither meniscus nor pysph-morris meets it"),
+        "{md}"
+    );
+    assert!(md.contains("How each peer ran:"), "{md}");
+    let all = plots(&r);
+    let (_, _, svg) = all
+        .iter()
+        .find(|p| p.0 == "contact_angle_time_peers.svg")
+        .expect("peer angle plot");
+    assert_eq!(
+        parse_series(svg),
+        vec![("sessile-60 (gerris) R/dx = 8".to_string(), 0)]
+    );
+    assert!(all.iter().any(|p| p.0 == "time_static-drop.svg"));
+}
+
 fn parse_series(svg: &str) -> Vec<(String, usize)> {
     let doc = roxmltree::Document::parse(svg).expect("SVG is XML");
     assert_eq!(doc.root_element().tag_name().name(), "svg");
