@@ -23,6 +23,15 @@ struct Cli {
     cmd: Cmd,
 }
 
+/// The case lists of `meniscus validate`.
+#[derive(Clone, Copy, PartialEq, Eq, clap::ValueEnum)]
+enum Suite {
+    /// The validation cases (accuracy report).
+    Validation,
+    /// The stability map (issue #7).
+    Stiff,
+}
+
 #[derive(Subcommand)]
 enum Cmd {
     /// Run a scene to its end time and write summary.json, diagnostics.csv and frames.
@@ -75,14 +84,20 @@ enum Cmd {
     /// (report.json, report.csv, report.md, SVG plots).
     Validate {
         /// Cases by id or prefix (static-drop, square-drop, oscillating-drop, sessile,
-        /// sessile-60, sessile-gravity, container, ...); every case when none is given.
+        /// sessile-60, sessile-gravity, container, ...; with --suite stiff: map, theta, oh,
+        /// bond, radius, sigma, water, theta-165, ...); every case when none is given.
         cases: Vec<String>,
+        /// Which suite: `validation` (accuracy against exact answers) or `stiff` (the
+        /// stability map of stiff and extreme cases, docs/STABILITY.md).
+        #[arg(long, value_enum, default_value_t = Suite::Validation)]
+        suite: Suite,
         /// The quick list: smaller resolutions and shorter runs (a few minutes).
         #[arg(long)]
         quick: bool,
-        /// Output directory (the service serves DATA_DIR/report).
-        #[arg(long, default_value = "validation")]
-        out: PathBuf,
+        /// Output directory (the service serves DATA_DIR/report); default `validation`, or
+        /// `stability` with --suite stiff.
+        #[arg(long)]
+        out: Option<PathBuf>,
         /// Also write the Markdown report here (e.g. docs/VALIDATION.md), images linked relative to it.
         #[arg(long)]
         doc: Option<PathBuf>,
@@ -221,6 +236,28 @@ fn real_main() -> anyhow::Result<ExitCode> {
         }
         Cmd::Validate {
             cases,
+            suite: Suite::Stiff,
+            out,
+            doc,
+            from,
+            notes,
+            threads,
+            list,
+            quiet,
+            ..
+        } => stiff_cmd(
+            cases,
+            &out.unwrap_or_else(|| PathBuf::from("stability")),
+            doc.as_deref(),
+            from.as_deref(),
+            &notes,
+            threads,
+            list,
+            quiet,
+        ),
+        Cmd::Validate {
+            cases,
+            suite: Suite::Validation,
             quick,
             out,
             doc,
@@ -234,7 +271,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
         } => validate_cmd(
             cases,
             quick,
-            &out,
+            &out.unwrap_or_else(|| PathBuf::from("validation")),
             doc.as_deref(),
             &peers,
             from.as_deref(),
@@ -283,6 +320,52 @@ fn real_main() -> anyhow::Result<ExitCode> {
             }
         }
     }
+}
+
+#[allow(clippy::too_many_arguments)]
+fn stiff_cmd(
+    cases: Vec<String>,
+    out: &std::path::Path,
+    doc: Option<&std::path::Path>,
+    from: Option<&std::path::Path>,
+    notes: &[String],
+    threads: usize,
+    list: bool,
+    quiet: bool,
+) -> anyhow::Result<ExitCode> {
+    use meniscus::validate::stiff;
+    let specs = stiff::select(stiff::stiff_cases(), &cases)?;
+    if list {
+        for s in &specs {
+            println!("{:22} {}", s.id, s.command());
+        }
+        return Ok(ExitCode::SUCCESS);
+    }
+    let mut report = match from {
+        Some(path) => stiff::StabilityReport::read(path)?,
+        None => {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads.max(1))
+                .build()
+                .context("starting the thread pool")?;
+            let mut partial = |r: &stiff::StabilityReport| {
+                let mut r = r.clone();
+                stiff::write_report(&mut r, out, None)
+            };
+            pool.install(|| stiff::run_all(&specs, threads.max(1), !quiet, &mut partial))?
+        }
+    };
+    report.notes.extend(notes.iter().cloned());
+    stiff::write_report(&mut report, out, doc)?;
+    let done = report.runs.iter().filter(|r| r.completed()).count();
+    eprintln!(
+        "stability report in {}: {done} of {} runs completed, {:.0} CPU s, {:.0} s wall",
+        out.display(),
+        report.runs.len(),
+        report.total_cpu_seconds,
+        report.total_wall_seconds
+    );
+    Ok(ExitCode::SUCCESS)
 }
 
 #[allow(clippy::too_many_arguments)]

@@ -9,6 +9,7 @@
 
 pub mod cases;
 pub mod report;
+pub mod stiff;
 pub mod svg;
 
 use std::collections::BTreeMap;

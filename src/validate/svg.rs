@@ -292,3 +292,143 @@ pub fn render(p: &PlotSpec) -> String {
     s.push_str("</svg>\n");
     s
 }
+
+/// One cell of a [`GridSpec`].
+#[derive(Debug, Clone, PartialEq)]
+pub struct Cell {
+    /// Column value (columns are the distinct values, ascending).
+    pub x: f64,
+    /// Row value (rows ascending upwards).
+    pub y: f64,
+    /// Outcome: `completed` (green), `diverged` (red), `step_cap` (orange), else grey.
+    pub class: String,
+    /// Text lines in the cell.
+    pub lines: Vec<String>,
+}
+
+/// A map of outcomes over two factors: one coloured cell per (x, y).
+#[derive(Debug, Clone, PartialEq)]
+pub struct GridSpec {
+    /// Title.
+    pub title: String,
+    /// Column axis label.
+    pub x_label: String,
+    /// Row axis label.
+    pub y_label: String,
+    /// The cells.
+    pub cells: Vec<Cell>,
+}
+
+fn class_colour(class: &str) -> &'static str {
+    match class {
+        "completed" => "#a6dba0",
+        "diverged" => "#f4a582",
+        "step_cap" => "#fee090",
+        _ => "#d9d9d9",
+    }
+}
+
+/// Render an outcome map as SVG text; each cell is a `<g class="cell" data-x data-y
+/// data-class>`.
+pub fn render_grid(g: &GridSpec) -> String {
+    let distinct = |f: &dyn Fn(&Cell) -> f64| {
+        let mut v: Vec<f64> = g.cells.iter().map(f).filter(|v| v.is_finite()).collect();
+        v.sort_by(f64::total_cmp);
+        v.dedup();
+        v
+    };
+    let xs = distinct(&|c| c.x);
+    let ys = distinct(&|c| c.y);
+    let (cw, ch) = (130.0, 64.0);
+    let (left, top, right, bottom) = (110.0, 44.0, 170.0, 56.0);
+    let (pw, ph) = (cw * xs.len().max(1) as f64, ch * ys.len().max(1) as f64);
+    let (w, h) = (left + pw + right, top + ph + bottom);
+    let mut s = String::new();
+    let _ = write!(
+        s,
+        r#"<svg xmlns="http://www.w3.org/2000/svg" width="{w}" height="{h}" viewBox="0 0 {w} {h}" font-family="sans-serif" font-size="12">"#
+    );
+    let _ = write!(s, r##"<rect width="{w}" height="{h}" fill="#ffffff"/>"##);
+    let _ = write!(
+        s,
+        r#"<text class="title" x="{}" y="24" text-anchor="middle" font-size="14">{}</text>"#,
+        w / 2.0,
+        esc(&g.title)
+    );
+    for c in &g.cells {
+        let (Some(i), Some(j)) = (
+            xs.iter().position(|v| *v == c.x),
+            ys.iter().position(|v| *v == c.y),
+        ) else {
+            continue;
+        };
+        let x = left + cw * i as f64;
+        let y = top + ph - ch * (j + 1) as f64;
+        let _ = write!(
+            s,
+            r##"<g class="cell" data-x="{}" data-y="{}" data-class="{}"><rect x="{x}" y="{y}" width="{cw}" height="{ch}" fill="{}" stroke="#555"/>"##,
+            c.x,
+            c.y,
+            esc(&c.class),
+            class_colour(&c.class)
+        );
+        for (k, line) in c.lines.iter().enumerate() {
+            let _ = write!(
+                s,
+                r#"<text x="{}" y="{}" text-anchor="middle"{}>{}</text>"#,
+                x + cw / 2.0,
+                y + 18.0 + 16.0 * k as f64,
+                if k == 0 { r#" font-weight="bold""# } else { "" },
+                esc(line)
+            );
+        }
+        s.push_str("</g>");
+    }
+    for (i, v) in xs.iter().enumerate() {
+        let _ = write!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="middle">{v}</text>"#,
+            left + cw * (i as f64 + 0.5),
+            top + ph + 16.0
+        );
+    }
+    for (j, v) in ys.iter().enumerate() {
+        let _ = write!(
+            s,
+            r#"<text x="{}" y="{}" text-anchor="end">{v}</text>"#,
+            left - 8.0,
+            top + ph - ch * (j as f64 + 0.5) + 4.0
+        );
+    }
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        left + pw / 2.0,
+        h - 14.0,
+        esc(&g.x_label)
+    );
+    let _ = write!(
+        s,
+        r#"<text x="22" y="{}" text-anchor="middle" transform="rotate(-90 22 {})">{}</text>"#,
+        top + ph / 2.0,
+        top + ph / 2.0,
+        esc(&g.y_label)
+    );
+    for (k, class) in ["completed", "diverged", "step_cap", "failed"]
+        .iter()
+        .enumerate()
+    {
+        let ly = top + 10.0 + 22.0 * k as f64;
+        let lx = left + pw + 16.0;
+        let _ = write!(
+            s,
+            r##"<rect x="{lx}" y="{}" width="16" height="14" fill="{}" stroke="#555"/><text x="{}" y="{}">{class}</text>"##,
+            ly - 11.0,
+            class_colour(class),
+            lx + 22.0,
+            ly
+        );
+    }
+    s.push_str("</svg>\n");
+    s
+}

@@ -140,3 +140,25 @@ fn presets_are_listed() {
         assert!(text.contains(p));
     }
 }
+
+#[test]
+fn validate_lists_the_stiff_suite_with_a_command_per_case() {
+    let out = bin()
+        .args(["validate", "--suite", "stiff", "--list"])
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    let lines: Vec<&str> = text.lines().collect();
+    assert_eq!(lines.len(), meniscus::validate::stiff::stiff_cases().len());
+    assert!(lines
+        .iter()
+        .all(|l| l.split_whitespace().nth(1) == Some("meniscus")));
+    assert!(text.contains("map-rho1000-mu1000"));
+    // The default suite is still the validation list.
+    let out = bin().args(["validate", "--list"]).output().unwrap();
+    assert!(out.status.success());
+    let text = String::from_utf8(out.stdout).unwrap();
+    assert!(text.starts_with("static-drop"), "{text}");
+    assert!(!text.contains("map-rho"));
+}

@@ -1,6 +1,8 @@
 //! The validation report: order fits, the report format, the plots, one tiny end-to-end run,
 //! and `GET /api/v1/report` served from what `validate` wrote.
 
+mod stiff;
+
 use std::collections::BTreeMap;
 
 use meniscus::validate::report::{iso_utc, Report};
