@@ -107,6 +107,10 @@ enum Cmd {
         /// Rewrite the report from this report.json (with --peer files merged) instead of running.
         #[arg(long)]
         from: Option<PathBuf>,
+        /// With --suite stiff: add the runs of these stability report.json files (a run replaces
+        /// the one of the same id; totals add up), e.g. the rest of an interrupted suite.
+        #[arg(long = "merge")]
+        merge: Vec<PathBuf>,
         /// A note for the top of the Markdown report; repeatable.
         #[arg(long = "note")]
         notes: Vec<String>,
@@ -240,6 +244,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             out,
             doc,
             from,
+            merge,
             notes,
             threads,
             list,
@@ -250,6 +255,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             &out.unwrap_or_else(|| PathBuf::from("stability")),
             doc.as_deref(),
             from.as_deref(),
+            &merge,
             &notes,
             threads,
             list,
@@ -268,6 +274,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             threads,
             list,
             quiet,
+            merge: _,
         } => validate_cmd(
             cases,
             quick,
@@ -328,6 +335,7 @@ fn stiff_cmd(
     out: &std::path::Path,
     doc: Option<&std::path::Path>,
     from: Option<&std::path::Path>,
+    merge: &[PathBuf],
     notes: &[String],
     threads: usize,
     list: bool,
@@ -355,6 +363,9 @@ fn stiff_cmd(
             pool.install(|| stiff::run_all(&specs, threads.max(1), !quiet, &mut partial))?
         }
     };
+    for m in merge {
+        stiff::merge(&mut report, stiff::StabilityReport::read(m)?);
+    }
     report.notes.extend(notes.iter().cloned());
     stiff::write_report(&mut report, out, doc)?;
     let done = report.runs.iter().filter(|r| r.completed()).count();

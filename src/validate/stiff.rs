@@ -101,8 +101,10 @@ pub const THETAS: [f64; 7] = [5.0, 15.0, 30.0, 90.0, 150.0, 165.0, 175.0];
 pub const OHNESORGE: [f64; 5] = [1e-3, 1e-2, 0.1, 1.0, 10.0];
 /// Bond numbers of the sessile sweep.
 pub const BONDS: [f64; 4] = [0.0, 1.0, 10.0, 100.0];
-/// Drop radii in particles (R / dx) of the static-drop sweep.
-pub const RADII: [f64; 5] = [4.0, 10.0, 20.0, 40.0, 80.0];
+/// Drop radii in particles (R / dx) of the static-drop sweep. It stops at 40: R/dx = 80 (the
+/// box 4 R wide, 101761 particles) costs about 100 CPU s to set up and 2 to 11 CPU s per step
+/// on the reference machine, over the suite's budget even for 1 viscous time (about 70 steps).
+pub const RADII: [f64; 4] = [4.0, 10.0, 20.0, 40.0];
 /// Surface tensions (N/m) of the SI water/air static drop (0.072 is water/air).
 pub const SIGMAS: [f64; 6] = [1e-4, 1e-3, 1e-2, 0.072, 1.0, 10.0];
 
@@ -204,14 +206,10 @@ pub fn stiff_cases() -> Vec<StiffCase> {
         });
     }
     // 5. Drop radius in particles: the static-drop preset at its defaults (10 viscous times,
-    // as in the validation report); at R/dx = 80 (about 100k particles) 1 viscous time only.
+    // as in the validation report).
     for &res in &RADII {
-        let mut p = params(&[("resolution", num(res))]);
-        let mut title = format!("Static drop, R/dx = {res}, preset defaults (equal densities, La = 12000), 10 viscous times");
-        if res > 40.0 {
-            p.insert("viscous_times".into(), num(1.0));
-            title = format!("Static drop, R/dx = {res}, preset defaults (equal densities, La = 12000), 1 viscous time only (CPU)");
-        }
+        let p = params(&[("resolution", num(res))]);
+        let title = format!("Static drop, R/dx = {res}, preset defaults (equal densities, La = 12000), 10 viscous times");
         v.push(StiffCase {
             id: format!("radius-{}", id_num(res)),
             group: "radius".into(),
@@ -295,6 +293,26 @@ pub fn stiff_cases() -> Vec<StiffCase> {
         error_keys: keys(&["height", "base_width"]),
     });
     v
+}
+
+/// Put the runs of `other` into `into`: a run replaces the one of the same id, and the runs
+/// end up in case-list order (unknown ids last); CPU and wall totals add up. For a suite
+/// interrupted part-way and finished with the remaining cases.
+pub fn merge(into: &mut StabilityReport, other: StabilityReport) {
+    for r in other.runs {
+        if let Some(old) = into.runs.iter().position(|o| o.id == r.id) {
+            let o = into.runs.remove(old);
+            into.total_cpu_seconds -= o.cpu_seconds.unwrap_or(0.0);
+            into.total_wall_seconds -= o.wall_seconds;
+        }
+        into.total_cpu_seconds += r.cpu_seconds.unwrap_or(0.0);
+        into.total_wall_seconds += r.wall_seconds;
+        into.runs.push(r);
+    }
+    into.notes.extend(other.notes);
+    let order: Vec<String> = stiff_cases().into_iter().map(|c| c.id).collect();
+    into.runs
+        .sort_by_key(|r| order.iter().position(|i| *i == r.id).unwrap_or(order.len()));
 }
 
 /// Select cases by id or prefix (`theta` picks every `theta-*`); all when `names` is empty.

@@ -45,7 +45,7 @@ fn stiff_cases_cover_the_ranges_of_the_issue() {
     assert_eq!(span(&values("theta")), (5.0, 175.0));
     assert_eq!(span(&values("ohnesorge")), (1e-3, 10.0));
     assert_eq!(span(&values("bond")), (0.0, 100.0));
-    assert_eq!(span(&values("radius")), (4.0, 80.0));
+    assert_eq!(span(&values("radius")), (4.0, 40.0));
     assert_eq!(span(&values("sigma")), (1e-4, 10.0));
     assert!(values("water-air").len() >= 4);
     // Every case is a preset and parameters that the scene validator accepts, and the
@@ -176,4 +176,32 @@ fn a_tiny_stiff_run_is_written_as_table_map_and_plots() {
     assert_eq!(csv.lines().count(), 1 + rep.runs.len());
     let back = StabilityReport::read(&out.join("report.json")).expect("read back");
     assert_eq!(back, rep);
+}
+
+fn bare(id: &str, cpu: f64) -> StiffRun {
+    serde_json::from_value(serde_json::json!({
+        "id": id, "group": "theta", "factor": "theta", "value": 1.0, "title": id,
+        "preset": "sessile-drop", "params": {}, "command": "", "status": "completed",
+        "particles": 1, "steps": 1, "time": 1.0, "end_time": 1.0, "wall_seconds": 2.0 * cpu,
+        "cpu_seconds": cpu, "error_keys": []
+    }))
+    .expect("run")
+}
+
+#[test]
+fn merged_reports_replace_by_id_and_keep_the_case_order() {
+    let mut a = StabilityReport::new(1);
+    a.runs = vec![
+        bare("theta-5", 1.0),
+        bare("map-rho1-mu1", 2.0),
+        bare("oh-1", 4.0),
+    ];
+    a.total_cpu_seconds = 7.0;
+    let mut b = StabilityReport::new(1);
+    b.runs = vec![bare("oh-1", 8.0), bare("sigma-1", 16.0)];
+    meniscus::validate::stiff::merge(&mut a, b);
+    let ids: Vec<&str> = a.runs.iter().map(|r| r.id.as_str()).collect();
+    assert_eq!(ids, ["map-rho1-mu1", "theta-5", "oh-1", "sigma-1"]);
+    assert_eq!(a.runs[2].cpu_seconds, Some(8.0));
+    assert_eq!(a.total_cpu_seconds, 27.0);
 }
