@@ -628,10 +628,38 @@ fn write_file(path: &std::path::Path, text: &str) -> Result<(), ValidateError> {
     })
 }
 
+/// A report written as a directory: `report.json` (the serialised report), `report.csv`,
+/// `report.md` and its SVG plots. The validation [`Report`] and the stability report share it.
+pub trait ReportFiles: Serialize {
+    /// The plots as (file name, title, SVG text).
+    fn svg_plots(&self) -> Vec<(String, String, String)>;
+    /// Record the plots written (file and title), so report.json and the Markdown list them.
+    fn set_plots(&mut self, plots: Vec<report::Plot>);
+    /// The CSV table.
+    fn csv(&self) -> String;
+    /// The Markdown report, images linked as `image_prefix` + file.
+    fn markdown(&self, image_prefix: &str) -> String;
+}
+
+impl ReportFiles for Report {
+    fn svg_plots(&self) -> Vec<(String, String, String)> {
+        plots(self)
+    }
+    fn set_plots(&mut self, p: Vec<report::Plot>) {
+        self.plots = p;
+    }
+    fn csv(&self) -> String {
+        self.to_csv()
+    }
+    fn markdown(&self, image_prefix: &str) -> String {
+        self.to_markdown(image_prefix)
+    }
+}
+
 /// Write `report.json`, `report.csv`, `report.md` and the plots into `dir` (created), and,
 /// when `doc` is given, the Markdown report there too with image links relative to it.
-pub fn write_report(
-    report: &mut Report,
+pub fn write_report<R: ReportFiles>(
+    report: &mut R,
     dir: &std::path::Path,
     doc: Option<&std::path::Path>,
 ) -> Result<(), ValidateError> {
@@ -639,14 +667,15 @@ pub fn write_report(
         path: dir.display().to_string(),
         source,
     })?;
-    let svgs = plots(report);
-    report.plots = svgs
-        .iter()
-        .map(|(f, t, _)| report::Plot {
-            file: f.clone(),
-            title: t.clone(),
-        })
-        .collect();
+    let svgs = report.svg_plots();
+    report.set_plots(
+        svgs.iter()
+            .map(|(f, t, _)| report::Plot {
+                file: f.clone(),
+                title: t.clone(),
+            })
+            .collect(),
+    );
     for (f, _, text) in &svgs {
         write_file(&dir.join(f), text)?;
     }
@@ -655,11 +684,11 @@ pub fn write_report(
         source,
     })?;
     write_file(&dir.join("report.json"), &(json + "\n"))?;
-    write_file(&dir.join("report.csv"), &report.to_csv())?;
-    write_file(&dir.join("report.md"), &report.to_markdown(""))?;
+    write_file(&dir.join("report.csv"), &report.csv())?;
+    write_file(&dir.join("report.md"), &report.markdown(""))?;
     if let Some(doc) = doc {
         let prefix = relative_prefix(doc, dir);
-        write_file(doc, &report.to_markdown(&prefix))?;
+        write_file(doc, &report.markdown(&prefix))?;
     }
     Ok(())
 }

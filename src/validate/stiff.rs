@@ -20,7 +20,7 @@ use serde_json::{json, Value};
 
 use super::report::{iso_utc, Machine, Plot};
 use super::svg::{self, PlotSpec, Series};
-use super::{metric_value, relative_prefix, ValidateError};
+use super::{metric_value, ValidateError};
 use crate::engine::diagnostics::Record;
 use crate::engine::run::{not_started, process_cpu_seconds, run, Control, Observer, Status};
 use crate::engine::Simulation;
@@ -1073,44 +1073,19 @@ fn short_factor(group: &str) -> &str {
     }
 }
 
-fn write_file(path: &Path, text: &str) -> Result<(), ValidateError> {
-    std::fs::write(path, text).map_err(|source| ValidateError::Io {
-        path: path.display().to_string(),
-        source,
-    })
-}
+pub use super::write_report;
 
-/// Write `report.json`, `report.csv`, `report.md` and the plots into `dir`, and the Markdown
-/// also to `doc` (images linked relative to it) when given.
-pub fn write_report(
-    rep: &mut StabilityReport,
-    dir: &Path,
-    doc: Option<&Path>,
-) -> Result<(), ValidateError> {
-    std::fs::create_dir_all(dir).map_err(|source| ValidateError::Io {
-        path: dir.display().to_string(),
-        source,
-    })?;
-    let svgs = rep.plots();
-    rep.plots = svgs
-        .iter()
-        .map(|(f, t, _)| Plot {
-            file: f.clone(),
-            title: t.clone(),
-        })
-        .collect();
-    for (f, _, text) in &svgs {
-        write_file(&dir.join(f), text)?;
+impl super::ReportFiles for StabilityReport {
+    fn svg_plots(&self) -> Vec<(String, String, String)> {
+        self.plots()
     }
-    let json = serde_json::to_string_pretty(rep).map_err(|source| ValidateError::Json {
-        path: "report.json".into(),
-        source,
-    })?;
-    write_file(&dir.join("report.json"), &(json + "\n"))?;
-    write_file(&dir.join("report.csv"), &rep.to_csv())?;
-    write_file(&dir.join("report.md"), &rep.to_markdown(""))?;
-    if let Some(doc) = doc {
-        write_file(doc, &rep.to_markdown(&relative_prefix(doc, dir)))?;
+    fn set_plots(&mut self, p: Vec<Plot>) {
+        self.plots = p;
     }
-    Ok(())
+    fn csv(&self) -> String {
+        self.to_csv()
+    }
+    fn markdown(&self, image_prefix: &str) -> String {
+        self.to_markdown(image_prefix)
+    }
 }
