@@ -30,13 +30,13 @@ import glob
 import json
 import math
 import os
-import platform
 import re
-import resource
 import subprocess
 import sys
 import tempfile
 import time
+
+from peer_report import load_report, machine, run_gerris
 
 SIGMA, RHO, MU, R0 = 1.0, 1.0, 0.2, 1.0
 END = 6.0
@@ -156,15 +156,7 @@ def run(theta, level, end):
 
 
 def run_in(d, theta, level, end):
-    with open(os.path.join(d, "case.gfs"), "w") as f:
-        f.write(case_file(theta, level, end))
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.time()
-    p = subprocess.run(["gerris2D", "case.gfs"], cwd=d, env=env, capture_output=True, text=True)
-    wall = time.time() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    p, wall, cpu = run_gerris(d, case_file(theta, level, end))
     n = 2 ** level
     dx = BOX / n
     area0 = 0.5 * math.pi * R0 * R0
@@ -264,16 +256,6 @@ def case_report(theta, runs, levels):
     }
 
 
-def machine():
-    cpu = "unknown"
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(l.split(":", 1)[1].strip() for l in f if l.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
-    return {"cpu": cpu, "cores": os.cpu_count() or 1, "os": platform.platform()}
-
-
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--out", default="bench/peers/results/gerris.json")
@@ -281,11 +263,7 @@ def main():
     ap.add_argument("--levels", type=int, nargs="+", default=[4, 5, 6])
     ap.add_argument("--end", type=float, default=END)
     a = ap.parse_args()
-    try:
-        with open(a.out) as f:
-            report = json.load(f)
-    except (OSError, ValueError):
-        report = {"format": 1, "quick": False, "threads": 1, "total_wall_seconds": 0.0, "cases": []}
+    report = load_report(a.out)
     for theta in a.angles:
         runs = []
         for lv in sorted(a.levels):

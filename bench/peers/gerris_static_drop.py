@@ -16,11 +16,12 @@ cells within 2 cells of the interface skipped; Ca = mu max|u| / sigma at the end
 import json
 import math
 import os
-import resource
 import subprocess
 import sys
 import tempfile
 import time
+
+from peer_report import machine, run_gerris
 
 SIGMA, RADIUS, MU = 1.0, 0.4, 0.00816497
 END = 5.0
@@ -51,15 +52,7 @@ def run(level, end):
 
 
 def run_in(d, level, end):
-    with open(os.path.join(d, "case.gfs"), "w") as f:
-        f.write(case_file(level, end))
-    env = dict(os.environ, OMPI_ALLOW_RUN_AS_ROOT="1", OMPI_ALLOW_RUN_AS_ROOT_CONFIRM="1")
-    before = resource.getrusage(resource.RUSAGE_CHILDREN)
-    t0 = time.time()
-    p = subprocess.run(["gerris2D", "case.gfs"], cwd=d, env=env, capture_output=True, text=True)
-    wall = time.time() - t0
-    after = resource.getrusage(resource.RUSAGE_CHILDREN)
-    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    p, wall, cpu = run_gerris(d, case_file(level, end))
     n = 2 ** level
     dx = 1.0 / n
     res = {
@@ -135,17 +128,10 @@ def main():
               f"jump error {r['errors'].get('pressure_jump')}, {r['cpu_seconds']:.1f} s CPU",
               file=sys.stderr)
         runs.append(r)
-    import platform
-    cpu = "unknown"
-    try:
-        with open("/proc/cpuinfo") as f:
-            cpu = next(l.split(":", 1)[1].strip() for l in f if l.startswith("model name"))
-    except (OSError, StopIteration):
-        pass
     report = {
         "format": 1,
         "generated": time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime()),
-        "machine": {"cpu": cpu, "cores": os.cpu_count() or 1, "os": platform.platform()},
+        "machine": machine(),
         "version": subprocess.run(["dpkg-query", "-W", "-f=${Version}", "gerris"],
                                   capture_output=True, text=True).stdout or "unknown",
         "quick": False,

@@ -24,12 +24,13 @@ import argparse
 import json
 import math
 import os
-import platform
 import resource
 import subprocess
 import sys
 import tempfile
 import time
+
+from peer_report import load_report, machine
 
 SIGMA, RADIUS, RHO, NU = 1.0, 0.25, 1.0, 0.05
 EXAMPLE = "pysph.examples.surface_tension.equilibrium_rod"
@@ -176,11 +177,7 @@ def main():
         a.nx = a.nx[0]
         child(a)
         return
-    try:
-        with open(a.out) as f:
-            report = json.load(f)
-    except (OSError, ValueError):
-        report = {"format": 1, "quick": False, "threads": 1, "total_wall_seconds": 0.0, "cases": []}
+    report = load_report(a.out)
     import pysph
 
     for scheme in a.schemes:
@@ -214,13 +211,7 @@ def main():
         report["cases"] = [x for x in report["cases"] if not (x["id"] == c["id"] and x["code"] == code)]
         report["cases"].append(c)
         report["generated"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())
-        cpu = "unknown"
-        try:
-            with open("/proc/cpuinfo") as f:
-                cpu = next(l.split(":", 1)[1].strip() for l in f if l.startswith("model name"))
-        except (OSError, StopIteration):
-            pass
-        report["machine"] = {"cpu": cpu, "cores": os.cpu_count() or 1, "os": platform.platform()}
+        report["machine"] = machine()
         report["version"] = pysph.__version__
         report["total_wall_seconds"] = sum(r["wall_seconds"] for x in report["cases"] for r in x["runs"])
         os.makedirs(os.path.dirname(a.out) or ".", exist_ok=True)
