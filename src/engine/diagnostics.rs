@@ -62,8 +62,7 @@ pub fn record(sim: &mut Simulation) -> (Record, CaseValues) {
     let mut r = Record::default();
     let nw = sim.parts.n_wall;
     let nf = sim.parts.n_fluid();
-    let ext = sim.domain.extent();
-    let vol = ext[0] * ext[1] / nf.max(1) as f64;
+    let vol = sim.particle_area();
     let (mut vmax, mut ke) = (0.0f64, 0.0);
     let scene = sim.scene().clone();
     let rho_of = |ph: u8| scene.phases[ph as usize].density;
@@ -189,8 +188,7 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
     let h = sim.h;
     let nw = sim.parts.n_wall;
     let n = sim.parts.len();
-    let ext = sim.domain.extent();
-    let vol = ext[0] * ext[1] / sim.parts.n_fluid().max(1) as f64;
+    let vol = sim.particle_area();
     let scene = sim.scene().clone();
     let (mut nl, mut cx, mut cy) = (0usize, 0.0, 0.0);
     for i in nw..n {

@@ -918,7 +918,7 @@ impl Simulation {
     }
 
     /// Area per fluid particle (m^2): the box over the fluid particle count.
-    fn particle_area(&self) -> f64 {
+    pub fn particle_area(&self) -> f64 {
         let ext = self.domain.extent();
         ext[0] * ext[1] / self.parts.n_fluid().max(1) as f64
     }
