@@ -440,7 +440,6 @@ fn presets() -> Vec<Preset> {
                     p("bond", 0.0, 0.0, 100.0, "Bond number (rho_in - rho_out) g R0^2 / sigma, gravity towards the wall"),
                     p("side", 2.0, 0.0, 3.0, "wall: 0 x_min, 1 x_max, 2 y_min (floor), 3 y_max (ceiling)"),
                     p("end_times", 20.0, 0.1, 1e4, "end time in units of max(mu_in R0 / sigma, sqrt(rho_in R0^3 / sigma))"),
-                    p("shifting", 0.0, 0.0, 1.0, "particle-shifting coefficient (scheme.shifting); 0.1 steadies a moving line at 60-120 deg, equal densities (issue #4 note)"),
                 ],
             }
             },
@@ -513,7 +512,6 @@ fn presets() -> Vec<Preset> {
                     "time": {"end": end, "cfl": 0.2},
                     "output": {"interval": end / 40.0},
                     "jitter": 0.1,
-                    "scheme": {"shifting": a["shifting"]},
                     "case": {"type": "sessile_drop"}
                 });
                 if g > 0.0 {
@@ -539,7 +537,6 @@ fn presets() -> Vec<Preset> {
                     p("viscosity_out", 0.2, 1e-8, 1e3, "gas viscosity (Pa s)"),
                     p("bond", 0.0, 0.0, 1000.0, "Bond number (rho_in - rho_out) g W^2 / sigma = (W / l_c)^2, gravity along -y"),
                     p("end_times", 20.0, 0.1, 1e4, "end time in units of max(mu_in W / sigma, sqrt(rho_in W^3 / sigma))"),
-                    p("shifting", 0.0, 0.0, 1.0, "particle-shifting coefficient (scheme.shifting); 0.1 steadies a moving line at 60-120 deg, equal densities (issue #4 note)"),
                 ],
             }
             },
@@ -572,7 +569,6 @@ fn presets() -> Vec<Preset> {
                     "time": {"end": end, "cfl": 0.2},
                     "output": {"interval": end / 40.0},
                     "jitter": 0.1,
-                    "scheme": {"shifting": a["shifting"]},
                     "case": {"type": "container"}
                 });
                 if g > 0.0 {
