@@ -463,9 +463,26 @@ fn presets() -> Vec<Preset> {
                         }),
                     ri * (1.0 - ti.cos()),
                 );
-                // Along the wall: the wider of the start and the end, plus R0 each side; away
-                // from it: the taller plus 1.2 R0.
-                let along = w_f.max(w_i).max(2.0 * r0) + 2.0 * r0;
+                // Under gravity a drop taller than the puddle height H_p = 2 l_c sin(theta / 2)
+                // (CASES.md) flattens to a puddle of base about area / H_p + 2 l_c (the rounded
+                // ends: Bond 10 at 90 deg, exact 3.96 R0 against area / H_p = 3.52 R0).
+                let sigma = a["sigma"];
+                let (rho_in, rho_out) = (a["density_in"], a["density_out"]);
+                let bond = a["bond"];
+                let w_g = if bond > 0.0 {
+                    let l_c = r0 / bond.sqrt();
+                    let h_p = 2.0 * l_c * (0.5 * tf).sin();
+                    if h_p < h_f {
+                        area / h_p + 2.0 * l_c
+                    } else {
+                        0.0
+                    }
+                } else {
+                    0.0
+                };
+                // Along the wall: the widest of the start, the end and the puddle, plus R0 each
+                // side; away from it: the taller plus 1.2 R0.
+                let along = w_f.max(w_i).max(w_g).max(2.0 * r0) + 2.0 * r0;
                 let normal = h_f.max(h_i).max(r0) + 1.2 * r0;
                 let side = a["side"].round() as usize;
                 // The circle's centre sits -R cos(theta0) from the wall, mid-wall.
@@ -476,8 +493,6 @@ fn presets() -> Vec<Preset> {
                     3 => (along, normal, [0.5 * along, normal - off]),
                     _ => (along, normal, [0.5 * along, off]),
                 };
-                let sigma = a["sigma"];
-                let (rho_in, rho_out) = (a["density_in"], a["density_out"]);
                 let t_ref =
                     (a["viscosity_in"] * r0 / sigma).max((rho_in * r0.powi(3) / sigma).sqrt());
                 let end = a["end_times"] * t_ref;

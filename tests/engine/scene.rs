@@ -103,3 +103,46 @@ fn every_preset_builds_a_valid_scene_and_refuses_bad_parameters() {
         "preset"
     );
 }
+
+#[test]
+fn sessile_preset_box_holds_the_puddle_under_gravity() {
+    // A drop taller than the puddle height H_p = 2 l_c sin(theta / 2) flattens to a puddle of
+    // base ~ area / H_p + 2 l_c (exact at Bond 10, 90 deg: 3.96 R0 for R0 = 1); the box must hold it with R0 to spare on each side (before, Bond 10 at
+    // 90 deg, R0/dx = 18, reached both side walls of a 4 R0 box and blew up in the corner).
+    let build = |bond: f64, theta: f64| {
+        let mut p = std::collections::BTreeMap::new();
+        p.insert("bond".to_string(), serde_json::json!(bond));
+        p.insert("theta".to_string(), serde_json::json!(theta));
+        presets::build("sessile-drop", &p).unwrap()
+    };
+    let area = 0.5 * std::f64::consts::PI; // half-disc of R0 = 1
+    for (bond, theta) in [(10.0, 90.0), (100.0, 90.0), (50.0, 150.0), (10.0, 30.0)] {
+        let s = build(bond, theta);
+        validate_scene(&s, &Limits::default()).unwrap();
+        let l_c = 1.0 / f64::sqrt(bond);
+        let t = f64::to_radians(theta);
+        let cap_r = (area / (t - t.sin() * t.cos())).sqrt();
+        let h_cap = cap_r * (1.0 - t.cos());
+        let h_p = 2.0 * l_c * (0.5 * t).sin();
+        assert!(h_p < h_cap);
+        let puddle = area / h_p + 2.0 * l_c;
+        let width = s.domain.max[0] - s.domain.min[0];
+        assert!(
+            width >= puddle + 2.0 - 1e-9,
+            "Bond {bond}, {theta} deg: box {width}, puddle {puddle}"
+        );
+        let cx = match &s.regions[0].shape {
+            meniscus::scene::Shape::Circle { center, .. } => center[0],
+            other => panic!("{other:?}"),
+        };
+        assert!((cx - 0.5 * width).abs() < 1e-9);
+    }
+    // Without gravity, or where the drop is lower than the puddle height, the box is unchanged.
+    for bond in [0.0, 0.136, 1.0] {
+        let w = build(bond, 60.0).domain.max[0];
+        assert!(
+            (w - build(0.0, 60.0).domain.max[0]).abs() < 1e-12,
+            "Bond {bond}: {w}"
+        );
+    }
+}
