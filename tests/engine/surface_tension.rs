@@ -104,8 +104,11 @@ fn oscillating_drop_period() {
     // Target: within 2 % of the exact (inviscid) 2D period. The preset uses the incremental
     // viscous form; the filtered default damps resolved motion (TGV at nu = 2e-3 decays 58x
     // too fast over 260 steps). Measured at R/dx = 10 over 1.1 periods: +17.4 % (the filtered
-    // form: +30 %); +18.8 % over 1.6 periods, +7.4 % at R/dx = 15 (order 2.3). The miss is the
-    // smeared interface band (h = 3 dx) at this resolution. This asserts today's figure.
+    // form: +30 %); +18.8 % over 1.6 periods; at R/dx = 12 / 15 / 20: diverged / +4.1 % / +7.3 %
+    // (not monotone; at 15 with nu = 1e-4 / 1e-5: +4.6 / +4.7 %). Linear in the amplitude and
+    // independent of dt (halved: +17.35 %): the tangential velocity, which jumps across the
+    // inviscid interface, is smeared over +-h (added inertia). The 5 R box alone adds ~+1.3 %
+    // (walls at 2.5 R). This asserts today's figure.
     let (s, _, _) = run_scene(&preset(
         "oscillating-drop",
         &[
