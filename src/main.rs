@@ -108,7 +108,9 @@ enum Cmd {
         #[arg(long)]
         from: Option<PathBuf>,
         /// With --suite stiff: add the runs of these stability report.json files (a run replaces
-        /// the one of the same id; totals add up), e.g. the rest of an interrupted suite.
+        /// the one of the same id; totals add up), e.g. the rest of an interrupted suite. With the
+        /// accuracy suite: the cases of these report.json files replace those of the same code
+        /// and id (e.g. one case re-run after a change, merged into the full report with --from).
         #[arg(long = "merge")]
         merge: Vec<PathBuf>,
         /// A note for the top of the Markdown report; repeatable.
@@ -274,13 +276,13 @@ fn real_main() -> anyhow::Result<ExitCode> {
             threads,
             list,
             quiet,
-            merge: _,
+            merge,
         } => validate_cmd(
             cases,
             quick,
             &out.unwrap_or_else(|| PathBuf::from("validation")),
             doc.as_deref(),
-            &peers,
+            &[peers, merge].concat(),
             from.as_deref(),
             &resolutions,
             &notes,

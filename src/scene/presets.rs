@@ -372,8 +372,10 @@ fn presets() -> Vec<Preset> {
                     "output": {"interval": period / 40.0},
                     "jitter": 0.1,
                     // Undamped dynamics: the filtered viscous form damps resolved motion at a
-                    // rate that grows as 1/dt (see `scheme.viscous`).
-                    "scheme": {"viscous": "incremental"},
+                    // rate that grows as 1/dt (see `scheme.viscous`). The incremental form keeps
+                    // the cloud's particle-scale noise, which shifting regularises: without it
+                    // the drop blows up at R/dx = 12 (equal densities) and at density ratio 100.
+                    "scheme": {"viscous": "incremental", "shifting": 0.1},
                     "case": {"type": "oscillating_drop"}
                 })
             },

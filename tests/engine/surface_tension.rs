@@ -100,28 +100,34 @@ fn square_drop_relaxes_to_the_circle_of_the_same_area() {
 }
 
 #[test]
-fn oscillating_drop_period() {
-    // Target: within 2 % of the exact (inviscid) 2D period. The preset uses the incremental
-    // viscous form; the filtered default damps resolved motion (TGV at nu = 2e-3 decays 58x
-    // too fast over 260 steps). Measured at R/dx = 10 over 1.1 periods: +17.4 % (the filtered
-    // form: +30 %); +18.8 % over 1.6 periods; at R/dx = 12 / 15 / 20: diverged / +4.1 % / +7.3 %
-    // (not monotone; at 15 with nu = 1e-4 / 1e-5: +4.6 / +4.7 %). Linear in the amplitude and
-    // independent of dt (halved: +17.35 %): the tangential velocity, which jumps across the
-    // inviscid interface, is smeared over +-h (added inertia). The 5 R box alone adds ~+1.3 %
-    // (walls at 2.5 R). This asserts today's figure.
-    let (s, _, _) = run_scene(&preset(
-        "oscillating-drop",
-        &[
-            ("v0", "0"),
-            ("amplitude", "0.05"),
-            ("periods", "1.1"),
-            ("kinematic_viscosity", "0.001"),
-        ],
-    ));
-    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
-    let t = error_of(&s, "period");
-    eprintln!("oscillating drop: period error {t:+.3e}");
-    assert!(t.is_finite() && t.abs() < 0.19, "period error {t}");
+fn oscillating_drop_period_at_density_ratios_1_and_100() {
+    // Target: within 2 % of the exact (inviscid) 2D period, at density ratios 1 and 100. The
+    // preset uses the incremental viscous form (the filtered default damps resolved motion: TGV at
+    // nu = 2e-3 decays 58x too fast over 260 steps) with particle shifting 0.1 (without it the
+    // drop blew up at R/dx = 12 and at ratio 100). Measured over 1.1 periods, R/dx = 10, nu = 1e-3:
+    // ratio 1: +13.0 % (unshifted +17.3 %; R/dx = 12 / 15 / 20: +17.1 / +6.7 / +6.9 %, unshifted
+    // diverged / +4.1 / +7.3 %: not monotone); ratio 100: +5.7 % (unshifted: diverged at t = 0.19 s;
+    // the filtered form +4.8 %). Linear in the amplitude and independent of dt (halved: +17.35 %
+    // unshifted): the tangential velocity, which jumps across the inviscid interface, is smeared
+    // over +-h (added inertia). Walls at 2.5 R add ~+1.3 % by a potential-flow estimate, but an 8 R
+    // box measured +17.85 % (5 R: +17.33 %, unshifted): below the scatter. This asserts today's
+    // figures.
+    for (rho_out, bound) in [("1", 0.14), ("0.01", 0.065)] {
+        let (s, _, _) = run_scene(&preset(
+            "oscillating-drop",
+            &[
+                ("v0", "0"),
+                ("amplitude", "0.05"),
+                ("periods", "1.1"),
+                ("kinematic_viscosity", "0.001"),
+                ("density_out", rho_out),
+            ],
+        ));
+        assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+        let t = error_of(&s, "period");
+        eprintln!("oscillating drop, outer density {rho_out}: period error {t:+.3e}");
+        assert!(t.is_finite() && t.abs() < bound, "period error {t}");
+    }
 }
 
 #[test]
