@@ -132,13 +132,19 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
 
 #[test]
 fn rayleigh_taylor_growth_and_a_stable_wavelength() {
-    // Target: growth rate within 10 % of linear theory. Reached at 24 particles per wavelength:
-    // -14 % (the smeared density band lowers the effective Atwood number at k h = 0.8).
-    let (s, _, _) = run_scene(&preset("rayleigh-taylor", &[]));
-    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
-    let e = error_of(&s, "growth_rate");
-    eprintln!("rayleigh-taylor: growth rate error {e:+.3e}");
-    assert!(e.abs() < 0.16, "growth rate error {e}");
+    // Target: growth rate within 10 % of linear theory. Measured at 24 / 36 / 48 / 64 particles
+    // per wavelength: -13.6 / -9.4 / -7.9 / -6.3 % (order ~0.8: the smeared density band lowers
+    // the effective Atwood number; k h = 0.8 at 24). The target is met from 36 on.
+    for (res, bound) in [("24", 0.16), ("36", 0.10)] {
+        let (s, _, _) = run_scene(&preset("rayleigh-taylor", &[("resolution", res)]));
+        assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+        let e = error_of(&s, "growth_rate");
+        eprintln!("rayleigh-taylor, {res} per wavelength: growth rate error {e:+.3e}");
+        assert!(
+            e.abs() < bound,
+            "growth rate error {e} at {res} per wavelength"
+        );
+    }
     // Below the cut-off the mode must not grow.
     let (s, _, _) = run_scene(&preset("rayleigh-taylor", &[("wavelength", "0.3")]));
     assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
