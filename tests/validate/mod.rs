@@ -158,6 +158,59 @@ fn report_round_trips_through_json_and_shows_misses() {
 }
 
 #[test]
+fn validate_merge_replaces_a_re_run_case_in_the_full_report() {
+    // `meniscus validate --from report.json --merge rerun.json`: the re-run case replaces the
+    // one of the same code and id (not added beside it), the others are kept.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let mut base = synthetic_report();
+    let other = spec("square-drop", Unit::Relative, 0.01);
+    base.cases.push(CaseReport::new(
+        &other,
+        "meniscus",
+        vec![run(6.0, Some(0.005), "completed", 0.01)],
+    ));
+    let s = spec("static-drop", Unit::Relative, 0.01);
+    let rerun = Report::new(
+        vec![CaseReport::new(
+            &s,
+            "meniscus",
+            vec![
+                run(8.0, Some(0.004), "completed", 0.01),
+                run(10.0, Some(0.00256), "completed", 0.01),
+                run(14.0, Some(0.0013), "completed", 0.01),
+            ],
+        )],
+        false,
+        1,
+        1.0,
+    );
+    let (b, m) = (dir.path().join("base.json"), dir.path().join("rerun.json"));
+    std::fs::write(&b, serde_json::to_string(&base).expect("json")).expect("write");
+    std::fs::write(&m, serde_json::to_string(&rerun).expect("json")).expect("write");
+    let out = dir.path().join("out");
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_meniscus"))
+        .args(["validate", "--quiet", "--from"])
+        .arg(&b)
+        .arg("--merge")
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .expect("meniscus runs");
+    assert!(st.success());
+    let r = Report::read(&out.join("report.json")).expect("merged report");
+    assert_eq!(r.cases.len(), 2, "{:?}", r.case_ids());
+    let sd = r
+        .cases
+        .iter()
+        .find(|c| c.id == "static-drop")
+        .expect("static-drop");
+    assert!(sd.runs.iter().all(|x| x.status == "completed"));
+    assert_eq!(sd.runs[2].error("pressure_jump"), Some(0.0013));
+    assert!(r.cases.iter().any(|c| c.id == "square-drop"));
+}
+
+#[test]
 fn side_by_side_states_noise_cost_and_peer_angle_histories() {
     let mut r = synthetic_report();
     // A noisy peer (two schemes as two codes): the best error is within its noise.
