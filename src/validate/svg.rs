@@ -143,6 +143,26 @@ impl Axis {
 }
 
 /// A compact label of a tick value: plain below 1e4 and down to 0.01, else m e n.
+/// The x label centred at `x_at` and the y label rotated -90 deg about `y_at`.
+fn axis_labels(s: &mut String, x_at: [f64; 2], y_at: [f64; 2], x_label: &str, y_label: &str) {
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
+        x_at[0],
+        x_at[1],
+        esc(x_label)
+    );
+    let _ = write!(
+        s,
+        r#"<text x="{}" y="{}" text-anchor="middle" transform="rotate(-90 {} {})">{}</text>"#,
+        y_at[0],
+        y_at[1],
+        y_at[0],
+        y_at[1],
+        esc(y_label)
+    );
+}
+
 fn log_label(v: f64) -> String {
     if (0.01..1e4).contains(&v) {
         let s = format!("{v:.2}");
@@ -222,19 +242,12 @@ pub fn render(p: &PlotSpec) -> String {
             esc(&label)
         );
     }
-    let _ = write!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-        left + pw / 2.0,
-        h - 18.0,
-        esc(&p.x_label)
-    );
-    let _ = write!(
-        s,
-        r#"<text x="18" y="{}" text-anchor="middle" transform="rotate(-90 18 {})">{}</text>"#,
-        top + ph / 2.0,
-        top + ph / 2.0,
-        esc(&p.y_label)
+    axis_labels(
+        &mut s,
+        [left + pw / 2.0, h - 18.0],
+        [18.0, top + ph / 2.0],
+        &p.x_label,
+        &p.y_label,
     );
     // Series.
     for (k, ser) in p.series.iter().enumerate() {
@@ -400,19 +413,12 @@ pub fn render_grid(g: &GridSpec) -> String {
             top + ph - ch * (j as f64 + 0.5) + 4.0
         );
     }
-    let _ = write!(
-        s,
-        r#"<text x="{}" y="{}" text-anchor="middle">{}</text>"#,
-        left + pw / 2.0,
-        h - 14.0,
-        esc(&g.x_label)
-    );
-    let _ = write!(
-        s,
-        r#"<text x="22" y="{}" text-anchor="middle" transform="rotate(-90 22 {})">{}</text>"#,
-        top + ph / 2.0,
-        top + ph / 2.0,
-        esc(&g.y_label)
+    axis_labels(
+        &mut s,
+        [left + pw / 2.0, h - 14.0],
+        [22.0, top + ph / 2.0],
+        &g.x_label,
+        &g.y_label,
     );
     for (k, class) in ["completed", "diverged", "step_cap", "failed"]
         .iter()
