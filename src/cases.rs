@@ -217,8 +217,12 @@ pub fn square_drop(sim: &Simulation, r: &Record) -> CaseValues {
 }
 
 /// Oscillating drop, mode 2 in 2D: omega^2 = 6 sigma / (R^3 (rho_i + rho_o)); the period is
-/// measured from the quarter-period events (extrema and zero crossings) of the shape moment
-/// sum (x - xc)^2 - (y - yc)^2 over the liquid particles.
+/// measured from the quarter-period events (extrema and zero crossings) of the interface's
+/// mode-2 amplitude a_2 / a_0 (`mode2_amplitude`: a least-squares fit of r(theta) to the
+/// phi = 0 crossings). The particle moment sum (x - xc)^2 - (y - yc)^2 (`shape_moment`) was the
+/// signal before: it also sees the particles rearranging inside the drop, which moved its
+/// events by several per cent (R/dx 8: period +6.0 % from it, +19.0 % from the interface;
+/// its errors did not fall with resolution, the interface's do).
 pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     let scene = sim.scene().clone();
     let reg = scene.regions.iter().find(|r| {
@@ -245,12 +249,14 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     let sigma = scene.sigma().unwrap_or(0.0);
     let omega = (6.0 * sigma / (radius.powi(3) * (rho_i + rho_o))).sqrt();
     let period_exact = 2.0 * PI / omega;
-    let m = r.get("shape_moment").unwrap_or(f64::NAN);
+    let pts = crate::engine::diagnostics::zero_crossings(sim);
+    let m = crate::engine::diagnostics::contour_mode(&pts, 2).unwrap_or(f64::NAN);
     if sim.history.last().map(|h| h[0]) != Some(sim.time) {
         sim.history.push([sim.time, m]);
     }
     let period = period_from_extrema(&sim.history);
     let mut cv = drop_values(sim, r, radius);
+    cv.measured.push("mode2_amplitude", m);
     cv.measured.push("period", period);
     cv.analytic.push("period", period_exact);
     cv.errors.push("period", period / period_exact - 1.0);

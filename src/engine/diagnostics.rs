@@ -183,6 +183,57 @@ pub fn contour_area(pts: &[[f64; 2]]) -> (f64, [f64; 2]) {
     (0.5 * a.abs(), c)
 }
 
+/// Relative amplitude a_n / a_0 of the cos(n theta) mode of a closed contour given by unordered
+/// points: the least-squares fit r(theta) = a_0 + b_1 cos(theta) + c_1 sin(theta)
+/// + a_n cos(n theta) + c_n sin(n theta) about the points' mean (the mode-1 terms absorb an
+/// off-centre mean). Unlike a particle moment it sees only the interface, so the particles'
+/// rearrangement inside the drop does not enter it. None with fewer than 8 points.
+pub fn contour_mode(pts: &[[f64; 2]], n: u32) -> Option<f64> {
+    if pts.len() < 8 {
+        return None;
+    }
+    let m = pts.len() as f64;
+    let c = [
+        pts.iter().map(|p| p[0]).sum::<f64>() / m,
+        pts.iter().map(|p| p[1]).sum::<f64>() / m,
+    ];
+    let (mut a, mut b) = ([[0.0f64; 5]; 5], [0.0f64; 5]);
+    let k = f64::from(n);
+    for p in pts {
+        let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+        let (r, t) = (dx.hypot(dy), dy.atan2(dx));
+        let f = [1.0, t.cos(), t.sin(), (k * t).cos(), (k * t).sin()];
+        for i in 0..5 {
+            b[i] += f[i] * r;
+            for j in 0..5 {
+                a[i][j] += f[i] * f[j];
+            }
+        }
+    }
+    // Gaussian elimination with partial pivoting on the 5 x 5 normal equations.
+    for col in 0..5 {
+        let piv = (col..5).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
+        a.swap(col, piv);
+        b.swap(col, piv);
+        if a[col][col].abs() < 1e-12 * m {
+            return None;
+        }
+        for row in col + 1..5 {
+            let f = a[row][col] / a[col][col];
+            for j in col..5 {
+                a[row][j] -= f * a[col][j];
+            }
+            b[row] -= f * b[col];
+        }
+    }
+    let mut x = [0.0f64; 5];
+    for row in (0..5).rev() {
+        let s: f64 = (row + 1..5).map(|j| a[row][j] * x[j]).sum();
+        x[row] = (b[row] - s) / a[row][row];
+    }
+    Some(x[3] / x[0])
+}
+
 /// Interface diagnostics of a multiphase state.
 fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
     let h = sim.h;

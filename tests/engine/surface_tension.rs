@@ -100,19 +100,36 @@ fn square_drop_relaxes_to_the_circle_of_the_same_area() {
 }
 
 #[test]
+fn contour_mode_recovers_a_mode_2_amplitude_off_centre() {
+    use meniscus::engine::diagnostics::contour_mode;
+    // r = R (1 + eps cos 2 theta) about (0.3, -0.2), unevenly spaced angles (as crossings are).
+    let (r0, eps) = (0.2, 0.05);
+    let pts: Vec<[f64; 2]> = (0..97)
+        .map(|k| {
+            let t = 2.0 * std::f64::consts::PI * (k as f64 + 0.3 * (k as f64).sin()) / 97.0;
+            let r = r0 * (1.0 + eps * (2.0 * t).cos());
+            [0.3 + r * t.cos(), -0.2 + r * t.sin()]
+        })
+        .collect();
+    let a = contour_mode(&pts, 2).expect("fit");
+    assert!((a - eps).abs() < 2e-3 * eps, "a2 / a0 = {a}, exact {eps}");
+    assert!(contour_mode(&pts[..5], 2).is_none());
+}
+
+#[test]
 fn oscillating_drop_period_at_density_ratios_1_and_100() {
     // Target: within 2 % of the exact (inviscid) 2D period, at density ratios 1 and 100. The
     // preset uses the incremental viscous form (the filtered default damps resolved motion: TGV at
     // nu = 2e-3 decays 58x too fast over 260 steps) with particle shifting 0.1 (without it the
-    // drop blew up at R/dx = 12 and at ratio 100). Measured over 1.1 periods, R/dx = 10, nu = 1e-3:
-    // ratio 1: +13.0 % (unshifted +17.3 %; R/dx = 12 / 15 / 20: +17.1 / +6.7 / +6.9 %, unshifted
-    // diverged / +4.1 / +7.3 %: not monotone); ratio 100: +5.7 % (unshifted: diverged at t = 0.19 s;
-    // the filtered form +4.8 %). Linear in the amplitude and independent of dt (halved: +17.35 %
-    // unshifted): the tangential velocity, which jumps across the inviscid interface, is smeared
-    // over +-h (added inertia). Walls at 2.5 R add ~+1.3 % by a potential-flow estimate, but an 8 R
-    // box measured +17.85 % (5 R: +17.33 %, unshifted): below the scatter. This asserts today's
-    // figures.
-    for (rho_out, bound) in [("1", 0.14), ("0.01", 0.065)] {
+    // drop blew up at R/dx = 12 and at ratio 100). The period comes from the interface's mode-2
+    // amplitude (`contour_mode` of the phi = 0 crossings). Measured over 1.1 periods, nu = 1e-3,
+    // ratio 1: R/dx = 8 / 10 / 12 / 15 / 20: +19.0 / +13.8 / +11.6 / +9.0 / see the issue note:
+    // first order, and proportional to the neighbour radius (R/dx = 10 with h = 2.5 / 3 / 3.5 dx:
+    // +11.6 / +13.8 / +17.4 %, about 0.46 h / R): the tangential velocity, which jumps across the
+    // inviscid interface, is smeared over the +-h stencil (added inertia). Ratio 100, R/dx = 10:
+    // +4.2 %. (The particle moment sum x^2 - y^2, the signal before, read +6.0 / +13.0 / +17.1 /
+    // +6.7 % at R/dx 8-15: not monotone.) This asserts today's figures and the order.
+    let run = |rho_out: &str, res: &str| {
         let (s, _, _) = run_scene(&preset(
             "oscillating-drop",
             &[
@@ -121,13 +138,24 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
                 ("periods", "1.1"),
                 ("kinematic_viscosity", "0.001"),
                 ("density_out", rho_out),
+                ("resolution", res),
             ],
         ));
         assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
         let t = error_of(&s, "period");
-        eprintln!("oscillating drop, outer density {rho_out}: period error {t:+.3e}");
-        assert!(t.is_finite() && t.abs() < bound, "period error {t}");
-    }
+        eprintln!("oscillating drop, outer density {rho_out}, R/dx {res}: period error {t:+.3e}");
+        assert!(t.is_finite(), "period error {t}");
+        t
+    };
+    let (e8, e10) = (run("1", "8"), run("1", "10"));
+    assert!(e10.abs() < 0.14, "ratio 1, R/dx 10: period error {e10}");
+    let order = (e8 / e10).ln() / (10.0f64 / 8.0).ln();
+    assert!(
+        order > 1.2,
+        "period error order {order} (R/dx 8: {e8}, 10: {e10})"
+    );
+    let e100 = run("0.01", "10");
+    assert!(e100.abs() < 0.05, "ratio 100, R/dx 10: period error {e100}");
 }
 
 #[test]
