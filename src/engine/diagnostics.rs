@@ -184,9 +184,9 @@ pub fn contour_area(pts: &[[f64; 2]]) -> (f64, [f64; 2]) {
 }
 
 /// Relative amplitude a_n / a_0 of the cos(n theta) mode of a closed contour given by unordered
-/// points: the least-squares fit r(theta) = a_0 + b_1 cos(theta) + c_1 sin(theta)
-/// + a_n cos(n theta) + c_n sin(n theta) about the points' mean (the mode-1 terms absorb an
-/// off-centre mean). Unlike a particle moment it sees only the interface, so the particles'
+/// points, from the least-squares fit about the points' mean
+///     r(theta) = a_0 + b_1 cos(theta) + c_1 sin(theta) + a_n cos(n theta) + c_n sin(n theta)
+/// (the mode-1 terms absorb an off-centre mean). Unlike a particle moment it sees only the interface, so the particles'
 /// rearrangement inside the drop does not enter it. None with fewer than 8 points.
 pub fn contour_mode(pts: &[[f64; 2]], n: u32) -> Option<f64> {
     if pts.len() < 8 {

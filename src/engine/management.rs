@@ -8,6 +8,8 @@
 //!   the least-squares Taylor polynomial of the particle that found it, and that particle's phase
 //!   (so no particle is ever created across an interface: its phase is the one it sits in).
 
+use rayon::prelude::*;
+
 use super::domain::{norm2, Box2, Vec2};
 use super::least_squares::Stencils;
 use super::neighbours::Neighbours;
@@ -176,6 +178,15 @@ fn inside_fluid(domain: &Box2, x: Vec2, clearance: f64) -> bool {
     })
 }
 
+/// Per-particle buffers of [`shift`], kept across steps (no allocation per step).
+#[derive(Debug, Default, Clone)]
+pub struct ShiftScratch {
+    /// Displacement of each particle.
+    ds: Vec<Vec2>,
+    /// First-order field updates (v, p, phi) of each particle.
+    upd: Vec<(Vec2, f64, f64)>,
+}
+
 /// Particle shifting (METHOD.md 5c; Xu et al. 2009 form): after the move, every fluid particle is
 /// displaced by
 ///     ds_i = C max|v| dt sum_j (rbar_i / r_ij)^2 e_ij,    e_ij = (x_i - x_j) / r_ij,
@@ -194,6 +205,7 @@ pub fn shift(
     coefficient: f64,
     vmax_dt: f64,
     multiphase: bool,
+    scratch: &mut ShiftScratch,
 ) {
     let n = parts.len();
     let nw = parts.n_wall;
@@ -201,12 +213,17 @@ pub fn shift(
     if alpha == 0.0 {
         return;
     }
-    let mut ds = vec![[0.0f64; 2]; n];
-    for (i, dsi) in ds.iter_mut().enumerate().skip(nw) {
+    let ShiftScratch { ds, upd } = scratch;
+    ds.clear();
+    ds.resize(n, [0.0; 2]);
+    upd.clear();
+    upd.resize(n, ([0.0; 2], 0.0, 0.0));
+    ds[nw..].par_iter_mut().enumerate().for_each(|(k, dsi)| {
+        let i = nw + k;
         let range = nb.range(i);
         let cnt = range.len().saturating_sub(1);
         if cnt == 0 {
-            continue;
+            return;
         }
         let mut rbar = 0.0;
         for e in range.clone().skip(1) {
@@ -222,9 +239,9 @@ pub fn shift(
             s[1] -= f * d[1];
         }
         *dsi = [alpha * s[0], alpha * s[1]];
-    }
+    });
     // Gradients on the cloud the lists describe.
-    let grad = |f: &dyn Fn(usize) -> f64, i: usize| -> Vec2 {
+    let grad = |f: &(dyn Fn(usize) -> f64 + Sync), i: usize| -> Vec2 {
         let mut g = [0.0; 2];
         for e in nb.range(i) {
             let fj = f(nb.index[e] as usize);
@@ -233,36 +250,42 @@ pub fn shift(
         }
         g
     };
-    let mut upd = vec![([0.0f64; 2], 0.0f64, 0.0f64); n];
-    for i in nw..n {
-        let mut d = ds[i];
-        let gphi = if multiphase {
-            grad(&|j| parts.phi[j], i)
-        } else {
-            [0.0; 2]
-        };
-        if multiphase && parts.phi[i].abs() < 2.0 * h {
-            let g2 = norm2(gphi);
-            if g2 > 0.0 {
-                let dn = (d[0] * gphi[0] + d[1] * gphi[1]) / g2;
-                d = [d[0] - dn * gphi[0], d[1] - dn * gphi[1]];
+    let parts_r = &*parts;
+    ds[nw..]
+        .par_iter_mut()
+        .zip(upd[nw..].par_iter_mut())
+        .enumerate()
+        .for_each(|(k, (dsi, updi))| {
+            let i = nw + k;
+            let parts = parts_r;
+            let mut d = *dsi;
+            let gphi = if multiphase {
+                grad(&|j| parts.phi[j], i)
+            } else {
+                [0.0; 2]
+            };
+            if multiphase && parts.phi[i].abs() < 2.0 * h {
+                let g2 = norm2(gphi);
+                if g2 > 0.0 {
+                    let dn = (d[0] * gphi[0] + d[1] * gphi[1]) / g2;
+                    d = [d[0] - dn * gphi[0], d[1] - dn * gphi[1]];
+                }
             }
-        }
-        // Never more than a tenth of h in one step.
-        let len = norm2(d).sqrt();
-        if len > 0.1 * h {
-            d = [d[0] * 0.1 * h / len, d[1] * 0.1 * h / len];
-        }
-        ds[i] = d;
-        let gu = grad(&|j| parts.v[j][0], i);
-        let gv = grad(&|j| parts.v[j][1], i);
-        let gp = grad(&|j| parts.p[j], i);
-        upd[i] = (
-            [d[0] * gu[0] + d[1] * gu[1], d[0] * gv[0] + d[1] * gv[1]],
-            d[0] * gp[0] + d[1] * gp[1],
-            d[0] * gphi[0] + d[1] * gphi[1],
-        );
-    }
+            // Never more than a tenth of h in one step.
+            let len = norm2(d).sqrt();
+            if len > 0.1 * h {
+                d = [d[0] * 0.1 * h / len, d[1] * 0.1 * h / len];
+            }
+            *dsi = d;
+            let gu = grad(&|j| parts.v[j][0], i);
+            let gv = grad(&|j| parts.v[j][1], i);
+            let gp = grad(&|j| parts.p[j], i);
+            *updi = (
+                [d[0] * gu[0] + d[1] * gu[1], d[0] * gv[0] + d[1] * gv[1]],
+                d[0] * gp[0] + d[1] * gp[1],
+                d[0] * gphi[0] + d[1] * gphi[1],
+            );
+        });
     for i in nw..n {
         let (dv, dp, dphi) = upd[i];
         let x = parts.x[i];

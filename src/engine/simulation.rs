@@ -119,6 +119,8 @@ pub struct Simulation {
     pub next_output: u64,
     /// A validation case's time series (e.g. the Taylor-Green amplitude), kept for fits.
     pub history: Vec<[f64; 2]>,
+    /// Buffers of particle shifting, reused across steps.
+    shift_scratch: super::management::ShiftScratch,
     phase_rho: Vec<f64>,
     phase_mu: Vec<f64>,
     gravity: Option<Vec2>,
@@ -230,6 +232,7 @@ impl Simulation {
             totals: Totals::default(),
             next_output: 0,
             history: Vec::new(),
+            shift_scratch: Default::default(),
             phase_rho,
             phase_mu,
             gravity,
@@ -681,6 +684,7 @@ impl Simulation {
                 self.scene.scheme.shifting,
                 vmax_new * dt,
                 self.multiphase,
+                &mut self.shift_scratch,
             );
         }
         if nw > 0 {
