@@ -376,7 +376,7 @@ fn stiff_cmd(
         out.display(),
         report.runs.len(),
         report.total_cpu_seconds,
-        report.total_wall_seconds
+        report.run.total_wall_seconds
     );
     Ok(ExitCode::SUCCESS)
 }
@@ -474,7 +474,7 @@ fn validate_cmd(
     eprintln!(
         "validation report in {}: {met} of {all_metrics} targets met, {not_completed} runs not completed, {:.0} s",
         out.display(),
-        report.total_wall_seconds
+        report.run.total_wall_seconds
     );
     Ok(ExitCode::SUCCESS)
 }

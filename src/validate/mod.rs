@@ -379,7 +379,7 @@ pub fn run_all(
     let mut report = Report::new(Vec::new(), quick, threads, 0.0);
     for s in specs {
         report.cases.push(run_case(s, &mut index, total, progress)?);
-        report.total_wall_seconds = t0.elapsed().as_secs_f64();
+        report.run.total_wall_seconds = t0.elapsed().as_secs_f64();
         after_case(&report)?;
     }
     Ok(report)

@@ -209,23 +209,62 @@ pub struct Plot {
     pub title: String,
 }
 
-/// The whole report.
+/// Where, when and with what a report was measured: the part the accuracy report and the
+/// stability report share (flattened into both, so their JSON keeps these as top-level keys).
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
-pub struct Report {
-    /// [`FORMAT`].
-    pub format: u32,
+pub struct Provenance {
     /// When it was measured (UTC, ISO 8601).
     pub generated: String,
     /// Where.
     pub machine: Machine,
     /// Our version.
     pub version: String,
-    /// The quick case list (small resolutions) rather than the full one.
-    pub quick: bool,
     /// Rayon threads per run.
     pub threads: usize,
-    /// Wall seconds of the whole validation run.
+    /// Wall seconds of the whole run of the suite.
     pub total_wall_seconds: f64,
+}
+
+impl Provenance {
+    /// Measured now, on this machine, by this version.
+    pub fn now(threads: usize, total_wall_seconds: f64) -> Provenance {
+        let now = std::time::SystemTime::now()
+            .duration_since(std::time::UNIX_EPOCH)
+            .map_or(0, |d| d.as_secs());
+        Provenance {
+            generated: iso_utc(now),
+            machine: Machine::this(),
+            version: env!("CARGO_PKG_VERSION").to_string(),
+            threads,
+            total_wall_seconds,
+        }
+    }
+
+    /// "DATE on CPU (N cores; OS), meniscus VERSION, T rayon thread(s) per run" for a report's
+    /// first line.
+    pub fn describe(&self) -> String {
+        format!(
+            "{} on {} ({} cores; {}), meniscus {}, {} rayon thread(s) per run",
+            self.generated,
+            self.machine.cpu,
+            self.machine.cores,
+            self.machine.os,
+            self.version,
+            self.threads
+        )
+    }
+}
+
+/// The whole report.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Report {
+    /// [`FORMAT`].
+    pub format: u32,
+    /// When, where, by which version (top-level keys in the JSON).
+    #[serde(flatten)]
+    pub run: Provenance,
+    /// The quick case list (small resolutions) rather than the full one.
+    pub quick: bool,
     /// Cases of every code.
     pub cases: Vec<CaseReport>,
     /// Plots (filled in when written).
@@ -280,17 +319,10 @@ fn fmt_order(v: Option<f64>) -> String {
 impl Report {
     /// A report of these cases measured now on this machine.
     pub fn new(cases: Vec<CaseReport>, quick: bool, threads: usize, total: f64) -> Report {
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
         Report {
             format: FORMAT,
-            generated: iso_utc(now),
-            machine: Machine::this(),
-            version: env!("CARGO_PKG_VERSION").to_string(),
+            run: Provenance::now(threads, total),
             quick,
-            threads,
-            total_wall_seconds: total,
             cases,
             plots: Vec::new(),
             notes: Vec::new(),
@@ -531,15 +563,14 @@ impl Report {
         let _ = writeln!(s, "# Validation report\n");
         let _ = writeln!(
             s,
-            "Measured {} on {} ({} cores; {}), meniscus {}, {} rayon thread(s) per run, {} case list, {:.0} s wall in all.\n",
-            self.generated,
-            self.machine.cpu,
-            self.machine.cores,
-            self.machine.os,
-            self.version,
-            self.threads,
-            if self.quick { "the QUICK (small-resolution)" } else { "the full" },
-            self.total_wall_seconds
+            "Measured {}, {} case list, {:.0} s wall in all.\n",
+            self.run.describe(),
+            if self.quick {
+                "the QUICK (small-resolution)"
+            } else {
+                "the full"
+            },
+            self.run.total_wall_seconds
         );
         let _ = writeln!(
             s,

@@ -18,7 +18,7 @@ use std::time::Instant;
 use serde::{Deserialize, Serialize};
 use serde_json::{json, Value};
 
-use super::report::{iso_utc, Machine, Plot};
+use super::report::{Plot, Provenance};
 use super::svg::{self, PlotSpec, Series};
 use super::{metric_value, ValidateError};
 use crate::engine::diagnostics::Record;
@@ -303,10 +303,10 @@ pub fn merge(into: &mut StabilityReport, other: StabilityReport) {
         if let Some(old) = into.runs.iter().position(|o| o.id == r.id) {
             let o = into.runs.remove(old);
             into.total_cpu_seconds -= o.cpu_seconds.unwrap_or(0.0);
-            into.total_wall_seconds -= o.wall_seconds;
+            into.run.total_wall_seconds -= o.wall_seconds;
         }
         into.total_cpu_seconds += r.cpu_seconds.unwrap_or(0.0);
-        into.total_wall_seconds += r.wall_seconds;
+        into.run.total_wall_seconds += r.wall_seconds;
         into.runs.push(r);
     }
     into.notes.extend(other.notes);
@@ -652,16 +652,9 @@ pub struct StabilityReport {
     pub format: u32,
     /// Suite name (`stiff`).
     pub suite: String,
-    /// When (UTC).
-    pub generated: String,
-    /// Where.
-    pub machine: Machine,
-    /// Our version.
-    pub version: String,
-    /// Rayon threads per run.
-    pub threads: usize,
-    /// Wall seconds of the suite.
-    pub total_wall_seconds: f64,
+    /// When, where, by which version (top-level keys in the JSON).
+    #[serde(flatten)]
+    pub run: Provenance,
     /// CPU seconds of the suite (sum over runs).
     pub total_cpu_seconds: f64,
     /// The runs, in case-list order.
@@ -702,7 +695,7 @@ pub fn run_all(
         }
         rep.total_cpu_seconds += r.cpu_seconds.unwrap_or(0.0);
         rep.runs.push(r);
-        rep.total_wall_seconds = t0.elapsed().as_secs_f64();
+        rep.run.total_wall_seconds = t0.elapsed().as_secs_f64();
         after_case(&rep)?;
     }
     Ok(rep)
@@ -750,17 +743,10 @@ const SWEEPS: [(&str, bool); 6] = [
 impl StabilityReport {
     /// An empty report measured now on this machine.
     pub fn new(threads: usize) -> StabilityReport {
-        let now = std::time::SystemTime::now()
-            .duration_since(std::time::UNIX_EPOCH)
-            .map_or(0, |d| d.as_secs());
         StabilityReport {
             format: FORMAT,
             suite: "stiff".into(),
-            generated: iso_utc(now),
-            machine: Machine::this(),
-            version: env!("CARGO_PKG_VERSION").to_string(),
-            threads,
-            total_wall_seconds: 0.0,
+            run: Provenance::now(threads, 0.0),
             total_cpu_seconds: 0.0,
             runs: Vec::new(),
             plots: Vec::new(),
@@ -931,15 +917,10 @@ impl StabilityReport {
         let _ = writeln!(s, "# Stability on stiff and extreme cases\n");
         let _ = writeln!(
             s,
-            "Written by `meniscus validate --suite stiff` (scripts/stability-report.sh). Measured {} on {} ({} cores; {}), meniscus {}, {} rayon thread(s) per run, one run at a time: **{done} of {n} runs completed**, {:.0} CPU seconds ({:.0} s wall) in all.\n",
-            self.generated,
-            self.machine.cpu,
-            self.machine.cores,
-            self.machine.os,
-            self.version,
-            self.threads,
+            "Written by `meniscus validate --suite stiff` (scripts/stability-report.sh). Measured {}, one run at a time: **{done} of {n} runs completed**, {:.0} CPU seconds ({:.0} s wall) in all.\n",
+            self.run.describe(),
             self.total_cpu_seconds,
-            self.total_wall_seconds
+            self.run.total_wall_seconds
         );
         for note in &self.notes {
             let _ = writeln!(s, "> **Note:** {note}\n");
