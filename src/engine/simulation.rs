@@ -768,6 +768,7 @@ impl Simulation {
                     &self.st,
                     band,
                     self.h,
+                    self.scene.scheme.reinit_relaxation,
                 );
                 self.totals.reinitialised += k as u64;
                 self.totals.reinitialisations += 1;

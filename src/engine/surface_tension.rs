@@ -194,6 +194,8 @@ impl Interface {
 /// Newton steps on the quadratic Taylor model of phi at the particle nearest to q (found by a walk
 /// along the neighbour lists) move q onto the zero level, alternating with moves of q along the
 /// level towards the foot of x. Then phi_i = sign(phi_i) |x_i - q|: a sign never changes.
+/// With `relaxation` beta < 1 only that fraction of the correction is applied,
+/// phi_i <- phi_i + beta (d_i - phi_i) (`scheme.reinit_relaxation`).
 /// Returns the number of particles re-initialised.
 pub fn reinitialise(
     parts: &mut Particles,
@@ -201,6 +203,7 @@ pub fn reinitialise(
     st: &Stencils,
     band: f64,
     h: f64,
+    relaxation: f64,
 ) -> usize {
     let n = parts.len();
     let nw = parts.n_wall;
@@ -320,7 +323,7 @@ pub fn reinitialise(
     let mut count = 0;
     for (i, u) in updated.into_iter().enumerate() {
         if let Some(v) = u {
-            parts.phi[i] = v;
+            parts.phi[i] = phi[i] + relaxation * (v - phi[i]);
             count += 1;
         }
     }

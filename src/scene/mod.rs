@@ -342,6 +342,14 @@ pub struct Scheme {
     /// Re-initialise phi when max | |grad phi| - 1 | in the band exceeds this (METHOD.md 5b).
     #[serde(default = "default_reinit")]
     pub reinit_threshold: f64,
+    /// Fraction beta of a re-initialisation's correction applied: phi <- phi + beta (d - phi),
+    /// d the closest-point distance (default 1: phi becomes d). A full correction at once
+    /// changes the curvature, hence the restoring force, in one step; in an oscillating drop
+    /// each such event injected energy (R/dx 8: 2 events, kinetic-energy peak +50 % over a
+    /// period). With `reinit_threshold = 0` and beta = 0.1 the correction is a continuous
+    /// relaxation instead (the same drop: -7 %).
+    #[serde(default = "default_reinit_relaxation")]
+    pub reinit_relaxation: f64,
     /// Particle-shifting coefficient C (METHOD.md 5c found 0.5 for a high-density-ratio drop);
     /// 0, the default, leaves the particles Lagrangian. Shifting stabilises clumping clouds but
     /// its first-order field transfer adds dissipation (a Taylor-Green vortex decays 1-4 % too
@@ -395,6 +403,10 @@ fn default_reinit() -> f64 {
     0.15
 }
 
+fn default_reinit_relaxation() -> f64 {
+    1.0
+}
+
 fn default_shifting() -> f64 {
     0.0
 }
@@ -408,6 +420,7 @@ impl Default for Scheme {
             solver_tolerance: None,
             shifting: default_shifting(),
             reinit_threshold: default_reinit(),
+            reinit_relaxation: default_reinit_relaxation(),
             viscous: ViscousForm::default(),
             wetting: WettingScheme::default(),
             contact_line_slip: default_contact_line_slip(),

@@ -375,7 +375,12 @@ fn presets() -> Vec<Preset> {
                     // rate that grows as 1/dt (see `scheme.viscous`). The incremental form keeps
                     // the cloud's particle-scale noise, which shifting regularises: without it
                     // the drop blows up at R/dx = 12 (equal densities) and at density ratio 100.
-                    "scheme": {"viscous": "incremental", "shifting": 0.1},
+                    // phi relaxes towards a distance every step (threshold 0, a tenth of the
+                    // correction): a full re-initialisation at once stiffens the restoring
+                    // force in one step and pumped energy into the mode (+17-50 % per period
+                    // at R/dx 12-8; see `scheme.reinit_relaxation`).
+                    "scheme": {"viscous": "incremental", "shifting": 0.1,
+                               "reinit_threshold": 0.0, "reinit_relaxation": 0.1},
                     "case": {"type": "oscillating_drop"}
                 })
             },

@@ -361,6 +361,22 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
             );
         }
     }
+    {
+        let t = s.scheme.reinit_threshold;
+        if !t.is_finite() || t < 0.0 {
+            return err(
+                "scheme.reinit_threshold",
+                format!("must be a finite number >= 0 (0: every step), got {t}"),
+            );
+        }
+        let b = s.scheme.reinit_relaxation;
+        if !b.is_finite() || b <= 0.0 || b > 1.0 {
+            return err(
+                "scheme.reinit_relaxation",
+                format!("must be in (0, 1] (the fraction of the correction applied), got {b}"),
+            );
+        }
+    }
     finite("scheme.shifting", s.scheme.shifting)?;
     if !(0.0..=2.0).contains(&s.scheme.shifting) {
         return err(

@@ -73,6 +73,15 @@ fn errors_name_the_field() {
     let mut v = base();
     v["domain"]["max"] = serde_json::json!([1.0]);
     assert_eq!(field_of(v), "domain.max");
+    for (k, bad) in [
+        ("reinit_relaxation", 0.0),
+        ("reinit_relaxation", 1.5),
+        ("reinit_threshold", -0.1),
+    ] {
+        let mut v = base();
+        v["scheme"] = serde_json::json!({ k: bad });
+        assert_eq!(field_of(v), format!("scheme.{k}"), "{k} = {bad}");
+    }
 }
 
 #[test]

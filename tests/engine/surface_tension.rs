@@ -121,16 +121,20 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
     // Target: within 2 % of the exact (inviscid) 2D period, at density ratios 1 and 100. The
     // preset uses the incremental viscous form (the filtered default damps resolved motion: TGV at
     // nu = 2e-3 decays 58x too fast over 260 steps) with particle shifting 0.1 (without it the
-    // drop blew up at R/dx = 12 and at ratio 100). The period comes from the interface's mode-2
-    // amplitude (`contour_mode` of the phi = 0 crossings). Measured over 1.1 periods, nu = 1e-3,
-    // ratio 1: R/dx = 8 / 10 / 12 / 15 / 20: +19.0 / +13.8 / +11.6 / +9.0 / see the issue note:
-    // first order, and proportional to the neighbour radius (R/dx = 10 with h = 2.5 / 3 / 3.5 dx:
-    // +11.6 / +13.8 / +17.4 %, about 0.46 h / R): the tangential velocity, which jumps across the
-    // inviscid interface, is smeared over the +-h stencil (added inertia). Ratio 100, R/dx = 10:
-    // +4.2 %. (The particle moment sum x^2 - y^2, the signal before, read +6.0 / +13.0 / +17.1 /
-    // +6.7 % at R/dx 8-15: not monotone.) This asserts today's figures and the order.
+    // drop blew up at R/dx = 12 and at ratio 100), and phi relaxed towards a distance every step
+    // (`reinit_relaxation` 0.1): the default, a full re-initialisation when |grad phi| drifts
+    // by 0.15, stiffened the restoring force at once and pumped energy into the mode (second
+    // kinetic-energy peak / first: 1.50 / 1.39 / 1.17 at R/dx 8 / 10 / 12). The period comes
+    // from the interface's mode-2 amplitude (`contour_mode` of the phi = 0 crossings). Measured
+    // over 1.1 periods, nu = 1e-3, ratio 1: R/dx = 8 / 10 / 12: +14.9 / +11.5 / +10.0 % (full
+    // re-initialisation: +19.0 / +13.8 / +11.6, and R/dx 15 / 20: +9.0 / +6.9 %), energy-peak
+    // ratio 0.93 / 0.98 / 0.98. First order, proportional to the neighbour radius (R/dx = 10,
+    // full re-initialisation, h = 2.5 / 3 / 3.5 dx: +11.6 / +13.8 / +17.4 %): the tangential
+    // velocity, which jumps across the inviscid interface, is smeared over the +-h stencil
+    // (added inertia). Ratio 100, R/dx = 10: +4.6 % (full: +4.2 %). This asserts today's figures,
+    // the order and the energy.
     let run = |rho_out: &str, res: &str| {
-        let (s, _, _) = run_scene(&preset(
+        let (s, rec, _) = run_scene(&preset(
             "oscillating-drop",
             &[
                 ("v0", "0"),
@@ -143,15 +147,31 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
         ));
         assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
         let t = error_of(&s, "period");
-        eprintln!("oscillating drop, outer density {rho_out}, R/dx {res}: period error {t:+.3e}");
+        // Kinetic-energy peaks of the first and the second half period (equal in the inviscid
+        // problem; viscous decay over half a period is below 1 % here).
+        let ke: Vec<f64> = rec
+            .iter()
+            .map(|r| r.get("kinetic_energy").unwrap_or(f64::NAN))
+            .collect();
+        let half = ke.len() / 2;
+        let peak = |k: &[f64]| k.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+        let ratio = peak(&ke[half..]) / peak(&ke[..half]);
+        eprintln!(
+            "oscillating drop, outer density {rho_out}, R/dx {res}: period error {t:+.3e}, \
+             energy-peak ratio {ratio:.3}"
+        );
         assert!(t.is_finite(), "period error {t}");
+        assert!(
+            (0.9..1.05).contains(&ratio),
+            "energy-peak ratio {ratio} (R/dx {res}, outer density {rho_out})"
+        );
         t
     };
     let (e8, e10) = (run("1", "8"), run("1", "10"));
-    assert!(e10.abs() < 0.14, "ratio 1, R/dx 10: period error {e10}");
+    assert!(e10.abs() < 0.12, "ratio 1, R/dx 10: period error {e10}");
     let order = (e8 / e10).ln() / (10.0f64 / 8.0).ln();
     assert!(
-        order > 1.2,
+        order > 1.0,
         "period error order {order} (R/dx 8: {e8}, 10: {e10})"
     );
     let e100 = run("0.01", "10");
