@@ -263,24 +263,50 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     cv
 }
 
-/// Period of a signal oscillating about zero from its quarter-period events: interior extrema
-/// (parabolic refinement) and zero crossings (linear interpolation), T = 4 x mean spacing.
+/// Period of a signal oscillating about zero from its quarter-period events: zero crossings
+/// (linear interpolation) and one extremum per half cycle (the largest |value| between two
+/// crossings, refined by a parabola; not the first or the last sample), T = 4 x mean spacing.
+/// An event counts only where the signal is oscillating: the half cycles on both sides of a
+/// crossing, and the half cycle of an extremum, reach a tenth of the starting |value| (so the
+/// wiggles of an overdamped or decayed signal are no period). NaN with fewer than 2 events.
 pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
-    let mut ext = Vec::new();
+    if h.len() < 3 {
+        return f64::NAN;
+    }
+    let floor = 0.1 * h[0][1].abs();
+    // Half cycles: index ranges between sign changes (a change between k - 1 and k starts one at k).
+    let mut starts = vec![0];
     for k in 1..h.len() {
-        let (a, b) = (h[k - 1], h[k]);
-        if a[1] != 0.0 && a[1].signum() != b[1].signum() {
-            ext.push(a[0] + (b[0] - a[0]) * a[1] / (a[1] - b[1]));
+        let (a, b) = (h[k - 1][1], h[k][1]);
+        if a != 0.0 && a.signum() != b.signum() {
+            starts.push(k);
         }
     }
-    for k in 1..h.len().saturating_sub(1) {
-        let (a, b, c) = (h[k - 1], h[k], h[k + 1]);
-        let is_max = b[1] > a[1] && b[1] >= c[1];
-        let is_min = b[1] < a[1] && b[1] <= c[1];
-        if !(is_max || is_min) {
+    let ends: Vec<usize> = starts[1..].iter().copied().chain([h.len()]).collect();
+    let peak: Vec<(usize, f64)> = starts
+        .iter()
+        .zip(&ends)
+        .map(|(&s, &e)| {
+            (s..e)
+                .map(|k| (k, h[k][1].abs()))
+                .fold((s, f64::NEG_INFINITY), |m, x| if x.1 > m.1 { x } else { m })
+        })
+        .collect();
+    let mut ext = Vec::new();
+    for c in 1..starts.len() {
+        if peak[c - 1].1 < floor || peak[c].1 < floor {
+            continue;
+        }
+        let k = starts[c];
+        let (a, b) = (h[k - 1], h[k]);
+        ext.push(a[0] + (b[0] - a[0]) * a[1] / (a[1] - b[1]));
+    }
+    for &(k, m) in &peak {
+        if k == 0 || k + 1 >= h.len() || m < floor {
             continue;
         }
         // Vertex of the parabola through the three samples.
+        let (a, b, c) = (h[k - 1], h[k], h[k + 1]);
         let (t0, t1, t2) = (a[0], b[0], c[0]);
         let den = (t0 - t1) * (t0 - t2) * (t1 - t2);
         let aa = (t2 * (b[1] - a[1]) + t1 * (a[1] - c[1]) + t0 * (c[1] - b[1])) / den;

@@ -117,6 +117,36 @@ fn contour_mode_recovers_a_mode_2_amplitude_off_centre() {
 }
 
 #[test]
+fn period_from_quarter_period_events_ignores_wiggles() {
+    use meniscus::cases::period_from_extrema;
+    let t_exact = 0.37;
+    let w = 2.0 * std::f64::consts::PI / t_exact;
+    // 1.1 periods of a cosine, 40 samples per period.
+    let osc: Vec<[f64; 2]> = (0..45)
+        .map(|k| {
+            let t = k as f64 * t_exact / 40.0;
+            [t, 0.05 * (w * t).cos()]
+        })
+        .collect();
+    let p = period_from_extrema(&osc);
+    assert!(
+        (p / t_exact - 1.0).abs() < 2e-3,
+        "period {p}, exact {t_exact}"
+    );
+    // An overdamped (creeping) decay with sample-scale wiggles has no period.
+    let creep: Vec<[f64; 2]> = (0..45)
+        .map(|k| {
+            let t = k as f64 * 0.01;
+            [
+                t,
+                0.05 * (1.0 - 0.1 * t) + if k % 7 == 3 { 2e-5 } else { 0.0 },
+            ]
+        })
+        .collect();
+    assert!(period_from_extrema(&creep).is_nan());
+}
+
+#[test]
 fn oscillating_drop_period_at_density_ratios_1_and_100() {
     // Target: within 2 % of the exact (inviscid) 2D period, at density ratios 1 and 100. The
     // preset uses the incremental viscous form (the filtered default damps resolved motion: TGV at
