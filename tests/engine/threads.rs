@@ -84,3 +84,19 @@ fn one_and_two_threads_give_the_same_single_phase_run() {
         &[("resolution", "16"), ("end_decay", "0.02")],
     ));
 }
+
+#[test]
+fn one_and_two_threads_give_the_same_shifted_oscillating_drop() {
+    // Particle shifting, the incremental viscous form and the re-initialisation relaxed every
+    // step (the oscillating-drop preset's scheme).
+    check(preset(
+        "oscillating-drop",
+        &[
+            ("resolution", "6"),
+            ("v0", "0"),
+            ("amplitude", "0.05"),
+            ("periods", "0.5"),
+            ("kinematic_viscosity", "0.001"),
+        ],
+    ));
+}
