@@ -164,11 +164,7 @@ pub fn contour_area(pts: &[[f64; 2]]) -> (f64, [f64; 2]) {
     if pts.len() < 3 {
         return (0.0, [f64::NAN, f64::NAN]);
     }
-    let m = pts.len() as f64;
-    let c = [
-        pts.iter().map(|p| p[0]).sum::<f64>() / m,
-        pts.iter().map(|p| p[1]).sum::<f64>() / m,
-    ];
+    let c = mean_point(pts);
     let mut sorted: Vec<(f64, [f64; 2])> = pts
         .iter()
         .map(|p| ((p[1] - c[1]).atan2(p[0] - c[0]), *p))
@@ -183,54 +179,36 @@ pub fn contour_area(pts: &[[f64; 2]]) -> (f64, [f64; 2]) {
     (0.5 * a.abs(), c)
 }
 
+/// The mean of a non-empty point set.
+fn mean_point(pts: &[[f64; 2]]) -> [f64; 2] {
+    let m = pts.len() as f64;
+    let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
+    [sx / m, sy / m]
+}
+
 /// Relative amplitude a_n / a_0 of the cos(n theta) mode of a closed contour given by unordered
 /// points, from the least-squares fit about the points' mean
 ///     r(theta) = a_0 + b_1 cos(theta) + c_1 sin(theta) + a_n cos(n theta) + c_n sin(n theta)
-/// (the mode-1 terms absorb an off-centre mean). Unlike a particle moment it sees only the interface, so the particles'
-/// rearrangement inside the drop does not enter it. None with fewer than 8 points.
+/// (the mode-1 terms absorb an off-centre mean). Unlike a particle moment it sees only the
+/// interface, so the particles' rearrangement inside the drop does not enter it. None with
+/// fewer than 8 points or a singular fit.
 pub fn contour_mode(pts: &[[f64; 2]], n: u32) -> Option<f64> {
     if pts.len() < 8 {
         return None;
     }
-    let m = pts.len() as f64;
-    let c = [
-        pts.iter().map(|p| p[0]).sum::<f64>() / m,
-        pts.iter().map(|p| p[1]).sum::<f64>() / m,
-    ];
-    let (mut a, mut b) = ([[0.0f64; 5]; 5], [0.0f64; 5]);
+    let c = mean_point(pts);
     let k = f64::from(n);
+    let mut a = nalgebra::SMatrix::<f64, 5, 5>::zeros();
+    let mut b = nalgebra::SVector::<f64, 5>::zeros();
     for p in pts {
         let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
         let (r, t) = (dx.hypot(dy), dy.atan2(dx));
-        let f = [1.0, t.cos(), t.sin(), (k * t).cos(), (k * t).sin()];
-        for i in 0..5 {
-            b[i] += f[i] * r;
-            for j in 0..5 {
-                a[i][j] += f[i] * f[j];
-            }
-        }
+        let f =
+            nalgebra::SVector::<f64, 5>::new(1.0, t.cos(), t.sin(), (k * t).cos(), (k * t).sin());
+        a += f * f.transpose();
+        b += f * r;
     }
-    // Gaussian elimination with partial pivoting on the 5 x 5 normal equations.
-    for col in 0..5 {
-        let piv = (col..5).max_by(|&i, &j| a[i][col].abs().total_cmp(&a[j][col].abs()))?;
-        a.swap(col, piv);
-        b.swap(col, piv);
-        if a[col][col].abs() < 1e-12 * m {
-            return None;
-        }
-        for row in col + 1..5 {
-            let f = a[row][col] / a[col][col];
-            for j in col..5 {
-                a[row][j] -= f * a[col][j];
-            }
-            b[row] -= f * b[col];
-        }
-    }
-    let mut x = [0.0f64; 5];
-    for row in (0..5).rev() {
-        let s: f64 = (row + 1..5).map(|j| a[row][j] * x[j]).sum();
-        x[row] = (b[row] - s) / a[row][row];
-    }
+    let x = a.cholesky()?.solve(&b);
     Some(x[3] / x[0])
 }
 
@@ -522,9 +500,7 @@ pub fn fit_line(pts: &[[f64; 2]]) -> Option<(f64, f64)> {
     if pts.len() < 2 {
         return None;
     }
-    let m = pts.len() as f64;
-    let (sx, sy) = pts.iter().fold((0.0, 0.0), |a, p| (a.0 + p[0], a.1 + p[1]));
-    let (xm, ym) = (sx / m, sy / m);
+    let [xm, ym] = mean_point(pts);
     let (mut sxy, mut sxx) = (0.0, 0.0);
     for p in pts {
         sxy += (p[0] - xm) * (p[1] - ym);
@@ -541,11 +517,7 @@ pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
         return None;
     }
     // Centre the data for conditioning.
-    let m = pts.len() as f64;
-    let c = [
-        pts.iter().map(|p| p[0]).sum::<f64>() / m,
-        pts.iter().map(|p| p[1]).sum::<f64>() / m,
-    ];
+    let c = mean_point(pts);
     let mut a = nalgebra::Matrix3::<f64>::zeros();
     let mut b = nalgebra::Vector3::<f64>::zeros();
     for p in pts {

@@ -250,14 +250,13 @@ pub fn shift(
         }
         g
     };
-    let parts_r = &*parts;
+    let read: &Particles = parts;
     ds[nw..]
         .par_iter_mut()
         .zip(upd[nw..].par_iter_mut())
         .enumerate()
         .for_each(|(k, (dsi, updi))| {
-            let i = nw + k;
-            let parts = parts_r;
+            let (i, parts) = (nw + k, read);
             let mut d = *dsi;
             let gphi = if multiphase {
                 grad(&|j| parts.phi[j], i)
