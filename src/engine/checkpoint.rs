@@ -1,8 +1,8 @@
 //! The whole simulation state as bytes, and back. A restored run continues exactly as the
-//! uninterrupted one: the state includes the warm starts and the matrix the pressure
+//! uninterrupted one: the state includes the warm starts and the matrices the pressure
 //! preconditioner was factored from (its factorisation is rebuilt bit for bit on restore).
 //!
-//! Layout: magic `MNSCKPT1`, then little-endian fields in a fixed order; the scene as JSON.
+//! Layout: magic `MNSCKPT2`, then little-endian fields in a fixed order; the scene as JSON.
 
 use crate::scene::Scene;
 
@@ -14,7 +14,7 @@ use super::sparse::Csr;
 use super::timestep::DtLimit;
 use super::{EngineError, Simulation};
 
-const MAGIC: &[u8; 8] = b"MNSCKPT1";
+const MAGIC: &[u8; 8] = b"MNSCKPT2";
 
 struct W(Vec<u8>);
 
@@ -151,17 +151,18 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
             .collect::<Vec<_>>()
             .into_iter(),
     );
-    let (fact, count) = sim.solver_state();
-    w.u64(count as u64);
-    match fact {
-        Some(m) => {
-            w.u64(1);
-            w.u64(m.n as u64);
-            w.f64s(m.row_ptr.iter().map(|&x| x as f64));
-            w.f64s(m.col.iter().map(|&x| x as f64));
-            w.f64s(m.val.iter().copied());
+    for (fact, count) in sim.solver_state() {
+        w.u64(count as u64);
+        match fact {
+            Some(m) => {
+                w.u64(1);
+                w.u64(m.n as u64);
+                w.f64s(m.row_ptr.iter().map(|&x| x as f64));
+                w.f64s(m.col.iter().map(|&x| x as f64));
+                w.f64s(m.val.iter().copied());
+            }
+            None => w.u64(0),
         }
-        None => w.u64(0),
     }
     w.0
 }
@@ -270,31 +271,36 @@ pub fn restore_with_limits(
         reinitialised: r.u64()?,
     };
     sim.history = pairs(r.f64s()?);
-    let count = r.u64()? as usize;
-    let factored = if r.u64()? == 1 {
-        let n = r.u64()? as usize;
-        let row_ptr: Vec<usize> = r.f64s()?.into_iter().map(|x| x as usize).collect();
-        let col: Vec<u32> = r.f64s()?.into_iter().map(|x| x as u32).collect();
-        let val = r.f64s()?;
-        if row_ptr.len() != n + 1
-            || col.len() != val.len()
-            || row_ptr.last() != Some(&col.len())
-            || col.iter().any(|&c| c as usize >= n)
-        {
-            return Err(EngineError::Checkpoint(
-                "inconsistent preconditioner matrix".into(),
-            ));
-        }
-        Some(Csr {
-            n,
-            row_ptr,
-            col,
-            val,
-        })
-    } else {
-        None
+    let mut read_solver = || -> Result<(Option<Csr>, usize), EngineError> {
+        let count = r.u64()? as usize;
+        let factored = if r.u64()? == 1 {
+            let n = r.u64()? as usize;
+            let row_ptr: Vec<usize> = r.f64s()?.into_iter().map(|x| x as usize).collect();
+            let col: Vec<u32> = r.f64s()?.into_iter().map(|x| x as u32).collect();
+            let val = r.f64s()?;
+            if row_ptr.len() != n + 1
+                || col.len() != val.len()
+                || row_ptr.last() != Some(&col.len())
+                || col.iter().any(|&c| c as usize >= n)
+            {
+                return Err(EngineError::Checkpoint(
+                    "inconsistent preconditioner matrix".into(),
+                ));
+            }
+            Some(Csr {
+                n,
+                row_ptr,
+                col,
+                val,
+            })
+        } else {
+            None
+        };
+        Ok((factored, count))
     };
-    sim.restore_solver(factored, count)?;
+    let first = read_solver()?;
+    let second = read_solver()?;
+    sim.restore_solver([first, second])?;
 
     Ok(sim)
 }

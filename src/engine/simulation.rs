@@ -155,9 +155,18 @@ pub struct Simulation {
     div: Vec<f64>,
     pressure_eq: Box<dyn PressureEquation>,
     pressure_solver: SystemSolver,
+    /// The solver of the velocity part's stabilised operator (its own LU).
+    velocity_solver: SystemSolver,
     pa: Csr,
     pb: Vec<f64>,
     psol: Vec<f64>,
+    /// The stabilised operator of the velocity part of the pressure, its right-hand side and
+    /// solution, the body-force part's right-hand side, and S F / rho (pressure::stabilised).
+    pa_stab: Csr,
+    pb_velocity: Vec<f64>,
+    psol_velocity: Vec<f64>,
+    pb_force: Vec<f64>,
+    force_velocity: Vec<Vec2>,
     viscous: Option<Viscous>,
     wetting: Option<Wetting>,
     /// The energy guard's budget, set at the first step (of a run or a restart).
@@ -262,9 +271,15 @@ impl Simulation {
             div: Vec::new(),
             pressure_eq,
             pressure_solver: SystemSolver::new(PcKind::Lu, tol),
+            velocity_solver: SystemSolver::new(PcKind::Lu, tol),
             pa: Csr::default(),
             pb: Vec::new(),
             psol: Vec::new(),
+            pa_stab: Csr::default(),
+            pb_velocity: Vec::new(),
+            psol_velocity: Vec::new(),
+            pb_force: Vec::new(),
+            force_velocity: Vec::new(),
             viscous: viscous_on.then(|| Viscous::new(tol)),
             wetting,
             energy: None,
@@ -303,7 +318,9 @@ impl Simulation {
             .position(|s| *s == stage::PRESSURE)
             .map(|k| self.stage_seconds[k])
             .unwrap_or(0.0);
-        let fact = (self.pressure_solver.factor_seconds - self.setup_factor_seconds).max(0.0);
+        let fact = (self.pressure_solver.factor_seconds + self.velocity_solver.factor_seconds
+            - self.setup_factor_seconds)
+            .max(0.0);
         v.push(("pressure.assembly", self.pressure_assembly_seconds));
         v.push(("pressure.factorisation", fact));
         v.push((
@@ -554,11 +571,17 @@ impl Simulation {
                 self.vstar[i] = [s[0] * r[0] + s[1] * r[1], s[2] * r[0] + s[3] * r[1]];
             }
         }
-        // v** = v* + dt S F / rho.
+        // v** = v* + dt S F / rho (S F / rho kept for the force part of the pressure).
+        self.force_velocity.resize(n, [0.0; 2]);
         for i in 0..n {
-            let (s, fb, f) = (self.projector[i], self.force[i], dt / self.rho[i]);
-            self.vstar[i][0] += f * (s[0] * fb[0] + s[1] * fb[1]);
-            self.vstar[i][1] += f * (s[2] * fb[0] + s[3] * fb[1]);
+            let (s, fb, r) = (self.projector[i], self.force[i], 1.0 / self.rho[i]);
+            let a = [
+                r * (s[0] * fb[0] + s[1] * fb[1]),
+                r * (s[2] * fb[0] + s[3] * fb[1]),
+            ];
+            self.force_velocity[i] = a;
+            self.vstar[i][0] += dt * a[0];
+            self.vstar[i][1] += dt * a[1];
         }
         // Pressure.
         let t0 = Instant::now();
@@ -580,12 +603,49 @@ impl Simulation {
                 &mut self.pb,
             );
             let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
-            self.pressure_assembly_seconds += t0.elapsed().as_secs_f64();
             self.psol.clear();
             self.psol.extend_from_slice(&self.parts.p);
             self.psol.push(self.last.gauge_lambda);
-            self.pressure_solver
-                .solve(&self.pa, &self.pb, &mut self.psol, atol)
+            let tau = self.scene.scheme.pressure_stabilisation;
+            if tau > 0.0 && self.scene.scheme.pressure == crate::scene::PressureScheme::Compatible {
+                // p = p_f + p_v: the body-force part with the compatible operator (exact
+                // balance), the velocity part with the stabilised one (pressure::stabilised).
+                pressure::force_rhs(&inp, &self.force_velocity, &mut self.pb_force);
+                pressure::stabilised(&inp, &self.pa, tau, &mut self.pa_stab);
+                self.pb_velocity.clear();
+                self.pb_velocity
+                    .extend(self.pb.iter().zip(&self.pb_force).map(|(b, f)| b - f));
+                self.pressure_assembly_seconds += t0.elapsed().as_secs_f64();
+                self.psol_velocity.clear();
+                self.psol_velocity.resize(n + 1, 0.0);
+                self.velocity_solver
+                    .solve(
+                        &self.pa_stab,
+                        &self.pb_velocity,
+                        &mut self.psol_velocity,
+                        atol,
+                    )
+                    .and_then(|sv| {
+                        let sf = self.pressure_solver.solve(
+                            &self.pa,
+                            &self.pb_force,
+                            &mut self.psol,
+                            atol,
+                        )?;
+                        for (p, q) in self.psol.iter_mut().zip(&self.psol_velocity) {
+                            *p += q;
+                        }
+                        Ok(SolveStats {
+                            iterations: sv.iterations + sf.iterations,
+                            residual: sv.residual.max(sf.residual),
+                            refactored: sv.refactored || sf.refactored,
+                        })
+                    })
+            } else {
+                self.pressure_assembly_seconds += t0.elapsed().as_secs_f64();
+                self.pressure_solver
+                    .solve(&self.pa, &self.pb, &mut self.psol, atol)
+            }
         };
         if let Some(k) = self.stages.iter().position(|s| *s == stage::PRESSURE) {
             self.stage_seconds[k] += t0.elapsed().as_secs_f64();
@@ -944,27 +1004,27 @@ impl Simulation {
         (&self.pa, &self.pb)
     }
 
-    /// Pressure solver factorisations so far.
+    /// Pressure solver factorisations so far (both parts of a stabilised projection).
     pub fn factorisations(&self) -> usize {
-        self.pressure_solver.factorisations
+        self.pressure_solver.factorisations + self.velocity_solver.factorisations
     }
 
-    /// Internal parts for checkpointing.
-    pub(crate) fn solver_state(&self) -> (Option<&Csr>, usize) {
-        (
-            self.pressure_solver.factored.as_ref(),
-            self.pressure_solver.factorisations,
-        )
+    /// Internal parts for checkpointing: per pressure system (the body-force or only one, then
+    /// the velocity part's), the matrix its LU was built from and its factorisation count.
+    pub(crate) fn solver_state(&self) -> [(Option<&Csr>, usize); 2] {
+        [&self.pressure_solver, &self.velocity_solver]
+            .map(|s| (s.factored.as_ref(), s.factorisations))
     }
 
-    /// Restore solver state from a checkpoint.
+    /// Restore solver state from a checkpoint (in the order of [`Self::solver_state`]).
     pub(crate) fn restore_solver(
         &mut self,
-        factored: Option<Csr>,
-        count: usize,
+        state: [(Option<Csr>, usize); 2],
     ) -> Result<(), EngineError> {
+        let [(a, na), (b, nb)] = state;
         self.pressure_solver
-            .restore(factored, count)
+            .restore(a, na)
+            .and_then(|_| self.velocity_solver.restore(b, nb))
             .map_err(|e| EngineError::Checkpoint(e.to_string()))
     }
 

@@ -359,6 +359,16 @@ pub struct Scheme {
     /// Form of the implicit viscous predictor (METHOD.md 3, 4).
     #[serde(default)]
     pub viscous: ViscousForm,
+    /// Weight tau of the compact Laplacian in the operator of the velocity part of the
+    /// compatible pressure, (1 - tau) D S (1/rho) G + tau lap / rho (dimensionless; 0 turns it
+    /// off). The body-force part keeps the compatible operator, so equilibria stay exact; the
+    /// velocity part's divergence is left at dt tau (lap - D S G) p_v / rho, which is zero for
+    /// quadratic pressures. It lifts the isolated near-null modes of D S G on jittered clouds
+    /// that the filtered viscous rows excited (static drop, R/dx 20: growth 1.14 per step).
+    /// Default 0 (one solve with the compatible operator); the `static-drop` preset uses 0.01.
+    /// Unused by the classic pressure row.
+    #[serde(default = "default_pressure_stabilisation")]
+    pub pressure_stabilisation: f64,
     /// Where the contact-angle condition on phi is imposed (METHOD.md 6a).
     #[serde(default)]
     pub wetting: WettingScheme,
@@ -411,6 +421,10 @@ fn default_shifting() -> f64 {
     0.0
 }
 
+fn default_pressure_stabilisation() -> f64 {
+    0.0
+}
+
 impl Default for Scheme {
     fn default() -> Self {
         Self {
@@ -422,6 +436,7 @@ impl Default for Scheme {
             reinit_threshold: default_reinit(),
             reinit_relaxation: default_reinit_relaxation(),
             viscous: ViscousForm::default(),
+            pressure_stabilisation: default_pressure_stabilisation(),
             wetting: WettingScheme::default(),
             contact_line_slip: default_contact_line_slip(),
         }

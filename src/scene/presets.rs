@@ -260,6 +260,15 @@ fn presets() -> Vec<Preset> {
                     "time": {"end": end, "cfl": 0.2},
                     "output": {"interval": end / 20.0},
                     "jitter": a["jitter"],
+                    // The velocity part of the pressure with the stabilised operator (see
+                    // `scheme.pressure_stabilisation`): with the filtered viscous rows the
+                    // compatible projection amplified an isolated particle-scale mode of the
+                    // jittered cloud by 1.14 per step at R/dx 20 (Ca 1.1e-3 after 10 viscous
+                    // times; 2.6e-6 with it). Not the engine default: the moving contact lines
+                    // of the wetting cases change by degrees under any perturbation of the
+                    // pressure solve (60 deg from a half-disc: +2.0 / +1.2 deg unsplit,
+                    // +1.9 / +7.4 deg split with tau = 1e-7).
+                    "scheme": {"pressure_stabilisation": 0.01},
                     "case": {"type": "static_drop"}
                 })
             },

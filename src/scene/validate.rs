@@ -377,6 +377,15 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
             );
         }
     }
+    {
+        let t = s.scheme.pressure_stabilisation;
+        if !t.is_finite() || !(0.0..=0.5).contains(&t) {
+            return err(
+                "scheme.pressure_stabilisation",
+                format!("must be a finite number in [0, 0.5] (the weight of the compact Laplacian), got {t}"),
+            );
+        }
+    }
     finite("scheme.shifting", s.scheme.shifting)?;
     if !(0.0..=2.0).contains(&s.scheme.shifting) {
         return err(

@@ -77,6 +77,8 @@ fn errors_name_the_field() {
         ("reinit_relaxation", 0.0),
         ("reinit_relaxation", 1.5),
         ("reinit_threshold", -0.1),
+        ("pressure_stabilisation", -0.01),
+        ("pressure_stabilisation", 0.6),
     ] {
         let mut v = base();
         v["scheme"] = serde_json::json!({ k: bad });

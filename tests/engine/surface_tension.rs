@@ -62,6 +62,30 @@ fn static_drop_water_air_ratios() {
 }
 
 #[test]
+fn static_drops_at_r_dx_20_hold_with_the_stabilised_projection() {
+    // The preset solves the velocity part of the pressure with (1 - tau) D S G + tau lap, tau =
+    // 0.01 (`scheme.pressure_stabilisation`), the body-force part with D S G. Without it, at
+    // R/dx = 20 the filtered viscous rows and the compatible projection amplified an isolated
+    // particle-scale mode of the jittered cloud (linear step map: |lambda| = 1.142 at one spot,
+    // bench/studies/projection_spectrum.py): equal densities Ca 1.06e-3, jump -0.26 % after 10
+    // viscous times; water/air-like Ca 3.2e-3, jump -0.49 %. Measured with it: Ca 2.6e-6, jump
+    // +1.7e-4; water/air-like Ca 1.3e-5, jump +1.6e-5.
+    let (dp, ca, area) = drop(&[("resolution", "20")]);
+    assert!(dp.abs() < 5e-4, "pressure jump error {dp}");
+    assert!(ca < 1e-5, "Ca {ca:e}");
+    assert!(area.abs() < 1e-3, "area {area}");
+    let (dp, ca, _) = drop(&[
+        ("resolution", "20"),
+        ("density_in", "1000"),
+        ("density_out", "1"),
+        ("viscosity_in", "0.1443"),
+        ("viscosity_out", "0.002887"),
+    ]);
+    assert!(dp.abs() < 2e-4, "water/air-like: pressure jump error {dp}");
+    assert!(ca < 4e-5, "water/air-like: Ca {ca:e}");
+}
+
+#[test]
 fn static_drop_error_falls_with_resolution() {
     let (e10, _, _) = drop(&[("viscous_times", "4")]);
     let (e20, ca20, _) = drop(&[("viscous_times", "4"), ("resolution", "20")]);
