@@ -41,6 +41,15 @@ fn checkpoint_restore_is_exact_two_phase_with_walls() {
 }
 
 #[test]
+fn checkpoint_restore_is_exact_with_the_two_part_pressure() {
+    // The static-drop preset solves the pressure in two parts, each system with its own kept LU
+    // (`scheme.pressure_stabilisation`): both factored matrices travel in the checkpoint.
+    let scene = preset("static-drop", &[("resolution", "8")]);
+    assert!(scene.scheme.pressure_stabilisation > 0.0);
+    check(scene, 3, 4);
+}
+
+#[test]
 fn corrupt_checkpoints_are_refused() {
     let sim = Simulation::new(&preset("hydrostatic", &[("resolution", "8")])).unwrap();
     let bytes = save(&sim);
