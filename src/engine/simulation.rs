@@ -571,15 +571,21 @@ impl Simulation {
                 self.vstar[i] = [s[0] * r[0] + s[1] * r[1], s[2] * r[0] + s[3] * r[1]];
             }
         }
-        // v** = v* + dt S F / rho (S F / rho kept for the force part of the pressure).
-        self.force_velocity.resize(n, [0.0; 2]);
+        // v** = v* + dt S F / rho (S F / rho kept for the force part of a two-part pressure).
+        let tau = self.scene.scheme.pressure_stabilisation;
+        let two_part =
+            tau > 0.0 && self.scene.scheme.pressure == crate::scene::PressureScheme::Compatible;
+        self.force_velocity
+            .resize(if two_part { n } else { 0 }, [0.0; 2]);
         for i in 0..n {
             let (s, fb, r) = (self.projector[i], self.force[i], 1.0 / self.rho[i]);
             let a = [
                 r * (s[0] * fb[0] + s[1] * fb[1]),
                 r * (s[2] * fb[0] + s[3] * fb[1]),
             ];
-            self.force_velocity[i] = a;
+            if two_part {
+                self.force_velocity[i] = a;
+            }
             self.vstar[i][0] += dt * a[0];
             self.vstar[i][1] += dt * a[1];
         }
@@ -606,15 +612,19 @@ impl Simulation {
             self.psol.clear();
             self.psol.extend_from_slice(&self.parts.p);
             self.psol.push(self.last.gauge_lambda);
-            let tau = self.scene.scheme.pressure_stabilisation;
-            if tau > 0.0 && self.scene.scheme.pressure == crate::scene::PressureScheme::Compatible {
+            if two_part {
                 // p = p_f + p_v: the body-force part with the compatible operator (exact
                 // balance), the velocity part with the stabilised one (pressure::stabilised).
                 pressure::force_rhs(&inp, &self.force_velocity, &mut self.pb_force);
-                pressure::stabilised(&inp, &self.pa, tau, &mut self.pa_stab);
-                self.pb_velocity.clear();
-                self.pb_velocity
-                    .extend(self.pb.iter().zip(&self.pb_force).map(|(b, f)| b - f));
+                pressure::stabilised(
+                    &inp,
+                    &self.pa,
+                    &self.pb,
+                    &self.pb_force,
+                    tau,
+                    &mut self.pa_stab,
+                    &mut self.pb_velocity,
+                );
                 self.pressure_assembly_seconds += t0.elapsed().as_secs_f64();
                 self.psol_velocity.clear();
                 self.psol_velocity.resize(n + 1, 0.0);

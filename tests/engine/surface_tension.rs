@@ -44,18 +44,22 @@ fn static_drop_density_ratio_1000() {
     assert!(ca < 5e-5, "Ca {ca:e}");
 }
 
+/// Density ratio 1000 and gas viscosity 0.02 of the liquid's (METHOD.md 5c), La = 12000 on the
+/// drop.
+const WATER_AIR: [(&str, &str); 4] = [
+    ("density_in", "1000"),
+    ("density_out", "1"),
+    ("viscosity_in", "0.1443"),
+    ("viscosity_out", "0.002887"),
+];
+
 #[test]
 fn static_drop_water_air_ratios() {
     // Density ratio 1000 and gas viscosity 0.02 of the liquid's (METHOD.md 5c, the stiff case),
     // La = 12000 on the drop. Measured at R/dx = 10: +0.075 %, Ca 2.4e-5 after 10 viscous times
     // (R/dx = 14: -0.026 %, Ca 2.4e-5 after 4; at R/dx = 20 the filtered viscous form grows a
     // spurious current, the incremental one holds Ca 5.6e-5: issue note).
-    let (dp, ca, area) = drop(&[
-        ("density_in", "1000"),
-        ("density_out", "1"),
-        ("viscosity_in", "0.1443"),
-        ("viscosity_out", "0.002887"),
-    ]);
+    let (dp, ca, area) = drop(&WATER_AIR);
     assert!(dp.abs() < 2e-3, "pressure jump error {dp}");
     assert!(ca < 4e-5, "Ca {ca:e}");
     assert!(area.abs() < 5e-3, "area {area}");
@@ -74,13 +78,7 @@ fn static_drops_at_r_dx_20_hold_with_the_stabilised_projection() {
     assert!(dp.abs() < 5e-4, "pressure jump error {dp}");
     assert!(ca < 1e-5, "Ca {ca:e}");
     assert!(area.abs() < 1e-3, "area {area}");
-    let (dp, ca, _) = drop(&[
-        ("resolution", "20"),
-        ("density_in", "1000"),
-        ("density_out", "1"),
-        ("viscosity_in", "0.1443"),
-        ("viscosity_out", "0.002887"),
-    ]);
+    let (dp, ca, _) = drop(&[&[("resolution", "20")][..], &WATER_AIR[..]].concat());
     assert!(dp.abs() < 2e-4, "water/air-like: pressure jump error {dp}");
     assert!(ca < 4e-5, "water/air-like: Ca {ca:e}");
 }

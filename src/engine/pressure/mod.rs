@@ -85,8 +85,9 @@ pub fn assemble_bordered(
     b.push(0.0);
 }
 
-/// The stabilised operator of the velocity part of the pressure (METHOD.md 4 step 3):
+/// The stabilised system of the velocity part of the pressure (METHOD.md 4 step 3):
 ///     A_s = (1 - tau) A + tau L_c / rho_i   on fluid rows (wall and gauge rows as in A),
+///     b_s = b - b_f                          (the full right-hand side less the force part),
 /// with A the bordered compatible operator and L_c the compact least-squares Laplacian
 /// sum_j (c_xx + c_yy)_ij p_j. On a jittered cloud A has isolated near-null modes localised where
 /// the cloud is irregular (eigenvalues ~1e-4 of the operator's scale, |G z| small but not zero);
@@ -94,11 +95,19 @@ pub fn assemble_bordered(
 /// step, whatever dt. The compact part lifts them: the same step map's spectral radius is
 /// 0.9999 at tau = 1e-3..1e-2. Only the velocity part p_v is solved with A_s; the body-force
 /// part keeps A, so a force that is a discrete gradient is still balanced exactly.
-pub fn stabilised(input: &PressureInput<'_>, a: &Csr, tau: f64, out: &mut Csr) {
+#[allow(clippy::too_many_arguments)]
+pub fn stabilised(
+    input: &PressureInput<'_>,
+    a: &Csr,
+    b: &[f64],
+    b_force: &[f64],
+    tau: f64,
+    out: &mut Csr,
+    out_b: &mut Vec<f64>,
+) {
     let n = input.parts.len();
     let (nb, st, parts) = (input.nb, input.st, input.parts);
-    let mut unused = Vec::new();
-    assemble_rows(a.n, a.n, out, &mut unused, |i, acc, _| {
+    assemble_rows(a.n, a.n, out, out_b, |i, acc, _| {
         let fluid = i < n && !parts.is_wall(i);
         let scale = if fluid { 1.0 - tau } else { 1.0 };
         for k in a.row_ptr[i]..a.row_ptr[i + 1] {
@@ -111,31 +120,21 @@ pub fn stabilised(input: &PressureInput<'_>, a: &Csr, tau: f64, out: &mut Csr) {
                 acc.add(nb.index[e] as usize, f * (c[3] + c[5]));
             }
         }
-        0.0
+        b[i] - b_force[i]
     });
 }
 
 /// The body-force part of the right-hand side of the compatible rows: D(S F / rho) on fluid
 /// rows (`force_velocity` holds S F / rho per particle), n_w . (rho g + F_s) on wall rows (as in
-/// the full right-hand side), 0 in the gauge row. The velocity part is the full one minus this.
+/// the full right-hand side), 0 in the gauge row.
 pub fn force_rhs(input: &PressureInput<'_>, force_velocity: &[Vec2], b: &mut Vec<f64>) {
     let n = input.parts.len();
-    let (nb, st, parts) = (input.nb, input.st, input.parts);
-    b.clear();
-    b.par_extend((0..n).into_par_iter().map(|i| {
-        if parts.is_wall(i) {
-            let nrm = parts.wall_normal[i];
-            let s = input.source[i];
-            return nrm[0] * s[0] + nrm[1] * s[1];
-        }
-        let mut div = 0.0;
-        for e in nb.range(i) {
-            let c = &st.coef[e];
-            let v = force_velocity[nb.index[e] as usize];
-            div += c[1] * v[0] + c[2] * v[1];
-        }
-        div
-    }));
+    b.resize(n, 0.0);
+    input.st.divergence(input.nb, force_velocity, b);
+    for (i, r) in b.iter_mut().enumerate().take(input.parts.n_wall) {
+        let (nrm, s) = (input.parts.wall_normal[i], input.source[i]);
+        *r = nrm[0] * s[0] + nrm[1] * s[1];
+    }
     b.push(0.0);
 }
 
