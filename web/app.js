@@ -88,6 +88,7 @@ function draw() {
   const mode = $("colour").value;
   let val = null, lo = 0, hi = 1;
   if (mode === "pressure" && f.fields.pressure) val = f.fields.pressure.values;
+  if (mode === "level_set" && f.fields.level_set) val = f.fields.level_set.values;
   if (mode === "speed" && f.fields.velocity) {
     const v = f.fields.velocity.values; val = new Float32Array(f.n);
     for (let i = 0; i < f.n; i++) val[i] = Math.hypot(v[2 * i], v[2 * i + 1]);

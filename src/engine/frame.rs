@@ -6,7 +6,7 @@ use super::Simulation;
 /// One named per-particle field.
 #[derive(Debug, Clone, PartialEq)]
 pub struct Field {
-    /// Name (`velocity`, `pressure`, ...).
+    /// Name (`velocity`, `pressure`, and `level_set` (m) in multiphase scenes).
     pub name: &'static str,
     /// Components per particle.
     pub components: usize,
@@ -55,24 +55,35 @@ impl Frame {
             vel.extend([p.v[i][0] as f32, p.v[i][1] as f32]);
             pre.push(p.p[i] as f32);
         }
+        let mut fields = vec![
+            Field {
+                name: "velocity",
+                components: 2,
+                values: vel,
+            },
+            Field {
+                name: "pressure",
+                components: 1,
+                values: pre,
+            },
+        ];
+        let multiphase = sim.is_multiphase();
+        if multiphase {
+            // The carried level set (m): the interface shape near walls and contact lines,
+            // where the phase labels alone are one particle coarse.
+            fields.push(Field {
+                name: "level_set",
+                components: 1,
+                values: p.phi[nw..].iter().map(|&f| f as f32).collect(),
+            });
+        }
         Frame {
             index,
             step: sim.step,
             time: sim.time,
             positions,
-            fields: vec![
-                Field {
-                    name: "velocity",
-                    components: 2,
-                    values: vel,
-                },
-                Field {
-                    name: "pressure",
-                    components: 1,
-                    values: pre,
-                },
-            ],
-            phase: sim.is_multiphase().then(|| p.phase[nw..].to_vec()),
+            fields,
+            phase: multiphase.then(|| p.phase[nw..].to_vec()),
         }
     }
 

@@ -39,7 +39,9 @@ pub struct Interface {
     /// max | |grad phi| - 1 | over the band (away from walls).
     pub phi_gradient_deviation: f64,
     /// Fluid particles within 1.5 h of a wall (set by the caller each step): left out of the
-    /// re-initialisation and of its trigger.
+    /// re-initialisation's trigger (the deviation of |grad phi| from 1), not of the
+    /// re-initialisation itself: leaving them un-initialised was measured worse for moving
+    /// contact lines (60 / 120 deg sessile drops, issue #4 note of session 8).
     pub near_wall: Vec<bool>,
 }
 

@@ -106,6 +106,10 @@ try {
   await page.selectOption("#colour", "pressure");
   const lo = await page.$eval("#legend-lo", (e) => e.textContent);
   check(lo !== "" && !Number.isNaN(Number(lo)), `pressure legend (${lo})`);
+  // Colour by the level set of the two-phase job: negative outside, positive inside the drop.
+  await page.selectOption("#colour", "level_set");
+  const [llo, lhi] = await page.evaluate(() => [Number(document.getElementById("legend-lo").textContent), Number(document.getElementById("legend-hi").textContent)]);
+  check(llo < 0 && lhi > 0, `level-set legend spans the interface (${llo} .. ${lhi})`);
   // The job list shows it as completed.
   await page.waitForFunction((id) => { const b = document.querySelector(`tr[data-id="${id}"] .badge`); return b && b.textContent === "completed"; }, jobId, { timeout: 10000 })
     .then(() => check(true, "job list row shows completed"), () => check(false, "job list row shows completed"));

@@ -172,16 +172,36 @@ async fn two_phases_and_walls_are_in_meta_and_frames() {
         .expect("x_max wall");
     assert_eq!(x_max["contact_angle_deg"], Value::Null);
     assert_eq!(g.status["status"], "completed");
+    assert_eq!(
+        g.meta["fields"],
+        json!([{"name": "velocity", "components": 2}, {"name": "pressure", "components": 1},
+            {"name": "level_set", "components": 1}])
+    );
     let f = g.frames.last().expect("a frame");
     let ph = f.phase.as_ref().expect("phase array in a two-phase frame");
     assert_eq!(ph.len(), f.len());
-    // Heavy (1) below, light (0) above.
-    for (xy, p) in f.positions.chunks(2).zip(ph) {
+    let phi = &f.fields[2];
+    assert_eq!((phi.name, phi.values.len()), ("level_set", f.len()));
+    // Heavy (1) below, light (0) above; the level set is positive in the heavy phase and,
+    // away from the interface (y = 0.5 m), the distance to it (measured: 0 to f32 round-off
+    // after 0.05 s).
+    for ((xy, p), l) in f.positions.chunks(2).zip(ph).zip(&phi.values) {
         let y = xy[1];
+        // (A particle on the interface itself has a level set of zero.)
+        assert!(
+            if *p == 1 { *l >= 0.0 } else { *l <= 0.0 },
+            "particle at y = {y}: phase {p}, level set {l}"
+        );
         if y < 0.4 {
             assert_eq!(*p, 1, "particle at y = {y}");
         } else if y > 0.6 {
             assert_eq!(*p, 0, "particle at y = {y}");
+        }
+        if (y - 0.5).abs() > 0.2 {
+            assert!(
+                (l - (0.5 - y)).abs() < 1e-3,
+                "particle at y = {y}: level set {l}"
+            );
         }
     }
     s.server.shutdown().await;
