@@ -843,6 +843,10 @@ impl Simulation {
                 self.totals.reinitialised += k as u64;
                 self.totals.reinitialisations += 1;
             }
+            if let Some(w) = self.wetting.as_mut().filter(|w| w.extended()) {
+                let band = 2.0 * self.h + self.dx;
+                w.extend_at_contact_lines(&mut self.parts, &self.nb, self.h, band);
+            }
             let method = match self.scene.scheme.curvature {
                 crate::scene::CurvatureScheme::LevelSet => Curvature::LevelSet,
                 crate::scene::CurvatureScheme::Colour => Curvature::Colour,
@@ -980,6 +984,11 @@ impl Simulation {
             self.projector[i] = if i < nw {
                 match self.parts.wall_bc[i] {
                     WallBc::NoSlip | WallBc::Corner => [0.0; 4],
+                    WallBc::FreeSlip
+                        if self.wetting.as_ref().is_some_and(|w| !w.slip_corrected(i)) =>
+                    {
+                        [0.0; 4]
+                    }
                     WallBc::FreeSlip => {
                         let nr = self.parts.wall_normal[i];
                         let t = [-nr[1], nr[0]];
@@ -1075,5 +1084,6 @@ fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
         placement,
         scene.scheme.contact_line_slip,
         base,
+        scene.scheme.contact_line == crate::scene::ContactLineScheme::Extended,
     )
 }

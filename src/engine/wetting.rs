@@ -58,6 +58,10 @@ pub struct Wetting {
     base_bc: Vec<WallBc>,
     /// Scratch: gathered fluid particles (index, offset from the wall particle).
     gather: Vec<(u32, Vec2)>,
+    /// The extended level set next to contact lines (`scheme.contact_line = "extended"`).
+    extended: bool,
+    /// Scratch: phi updates of `extend_at_contact_lines`.
+    updates: Vec<(u32, f64)>,
 }
 
 /// Cubic Taylor basis at scaled offset d = (x, y) / h: 1, x, y, x^2, xy, y^2, x^3, x^2 y, x y^2, y^3.
@@ -140,6 +144,7 @@ impl Wetting {
         placement: Placement,
         slip_width: f64,
         base_bc: Vec<WallBc>,
+        extended: bool,
     ) -> Self {
         let theta = angles_deg.map(|a| {
             let t = a.to_radians();
@@ -155,7 +160,130 @@ impl Wetting {
             slip_width,
             base_bc,
             gather: Vec::new(),
+            extended,
+            updates: Vec::new(),
         }
+    }
+
+    /// True when wall particle i's tangential velocity takes part in the pressure correction:
+    /// always for a free-slip wall of the scene, and for the contact-line slip zone of a no-slip
+    /// wall unless the extended scheme keeps it out.
+    pub fn slip_corrected(&self, i: usize) -> bool {
+        !(self.extended && self.base_bc.get(i) == Some(&WallBc::NoSlip))
+    }
+
+    /// Whether the extended level set next to contact lines is on.
+    pub fn extended(&self) -> bool {
+        self.extended
+    }
+
+    /// The extended level set next to contact lines (`scheme.contact_line = "extended"`).
+    /// For a fluid particle x in the band |phi| < `band` with a contact point x_c among its
+    /// wall neighbours (a sign change of the wall phi between adjacent wall particles j, k,
+    /// x_c = x_j + (x_k - x_j) phi_j / (phi_j - phi_k), with both phases among the fluid
+    /// particles within h / 2 of it), the contact-angle line through x_c has the unit normal
+    /// n perpendicular to m = sin(theta) n_w - cos(theta) t_w with n . t_w > 0 (t_w along the
+    /// wall towards phi > 0), and
+    ///     phi_L(x) = (x - x_c) . n.
+    /// Where the foot x - phi_L n lies beyond the wall, the distance to the interface extended
+    /// through the wall at theta is |phi_L| (smaller than the Euclidean distance to the contact
+    /// point), and phi takes phi_L if it has phi's sign and |phi_L| < 4 |phi| + h (a larger
+    /// change is not a correction). Returns the number of particles set.
+    pub fn extend_at_contact_lines(
+        &mut self,
+        parts: &mut Particles,
+        nb: &Neighbours,
+        h: f64,
+        band: f64,
+    ) -> usize {
+        let nw = parts.n_wall;
+        let reach2 = 0.25 * h * h;
+        self.updates.clear();
+        for i in nw..parts.len() {
+            let phi_i = parts.phi[i];
+            if phi_i.abs() >= band || phi_i == 0.0 {
+                continue;
+            }
+            // The nearest contact point: (distance^2, x_c - x_i, x_j - x_i, wall j, t_w).
+            let mut best: Option<(f64, Vec2, Vec2, usize, Vec2)> = None;
+            for e in nb.range(i) {
+                let j = nb.index[e] as usize;
+                if j >= nw || parts.phi[j] <= 0.0 {
+                    continue;
+                }
+                let Some(side) = side_of(parts.wall_normal[j]) else {
+                    continue;
+                };
+                let oj = nb.offset[e];
+                let pj = parts.phi[j];
+                for e2 in nb.range(j) {
+                    let k = nb.index[e2] as usize;
+                    let d = nb.offset[e2];
+                    if k >= nw
+                        || k == j
+                        || parts.phi[k] > 0.0
+                        || side_of(parts.wall_normal[k]) != Some(side)
+                        || d[0] * d[0] + d[1] * d[1] > reach2
+                    {
+                        continue;
+                    }
+                    let s = pj / (pj - parts.phi[k]);
+                    let xc = [oj[0] + s * d[0], oj[1] + s * d[1]];
+                    let d2 = xc[0] * xc[0] + xc[1] * xc[1];
+                    if best.is_some_and(|b| d2 >= b.0) {
+                        continue;
+                    }
+                    let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                    best = Some((d2, xc, oj, j, [-d[0] / l, -d[1] / l]));
+                }
+            }
+            let Some((_, xc, oj, j, tw)) = best else {
+                continue;
+            };
+            // A contact point is where the phases meet next to the wall.
+            let (mut wet, mut dry) = (false, false);
+            for e in nb.range(i) {
+                let k = nb.index[e] as usize;
+                if k < nw {
+                    continue;
+                }
+                let d = [nb.offset[e][0] - xc[0], nb.offset[e][1] - xc[1]];
+                if d[0] * d[0] + d[1] * d[1] < reach2 {
+                    if parts.phase[k] != 0 {
+                        wet = true;
+                    } else {
+                        dry = true;
+                    }
+                }
+            }
+            let Some(side) = side_of(parts.wall_normal[j]) else {
+                continue;
+            };
+            if !(wet && dry) {
+                continue;
+            }
+            let th = self.theta[side];
+            let nwl = parts.wall_normal[j];
+            let m = [
+                th.sin() * nwl[0] - th.cos() * tw[0],
+                th.sin() * nwl[1] - th.cos() * tw[1],
+            ];
+            let mut n = [-m[1], m[0]];
+            if n[0] * tw[0] + n[1] * tw[1] < 0.0 {
+                n = [-n[0], -n[1]];
+            }
+            let pl = -(xc[0] * n[0] + xc[1] * n[1]);
+            // Foot relative to x_i, then relative to the wall particle j, along n_w.
+            let foot = [-pl * n[0], -pl * n[1]];
+            let beyond = (foot[0] - oj[0]) * nwl[0] + (foot[1] - oj[1]) * nwl[1] > 0.0;
+            if beyond && pl.signum() == phi_i.signum() && pl.abs() < 4.0 * phi_i.abs() + h {
+                self.updates.push((i as u32, pl));
+            }
+        }
+        for &(i, v) in &self.updates {
+            parts.phi[i as usize] = v;
+        }
+        self.updates.len()
     }
 
     /// Set phi at the wall particles (first-order extrapolation from the fluid, then the angle

@@ -376,6 +376,28 @@ pub struct Scheme {
     /// (METHOD.md 6a: a no-slip wall pins the line); 0 pins it.
     #[serde(default = "default_contact_line_slip")]
     pub contact_line_slip: f64,
+    /// Level set and velocity next to a contact line (METHOD.md 6a; issue #4 note, session 8).
+    #[serde(default)]
+    pub contact_line: ContactLineScheme,
+}
+
+/// Treatment of the fluid next to a contact line.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactLineScheme {
+    /// phi next to the wall carried and re-initialised as everywhere else; the slip wall
+    /// particles around the line take part in the pressure correction.
+    #[default]
+    Fitted,
+    /// Every step, fluid particles in the band whose foot on the contact-angle line through the
+    /// nearest contact point lies beyond the wall take the signed distance to that line: the
+    /// level set extended through the wall at theta, which a re-initialisation with the
+    /// contact-angle boundary condition gives (a Euclidean distance there has level lines that
+    /// meet the wall at 90 deg). A contact point is a sign change of the wall phi between
+    /// adjacent wall particles with both phases within h / 2 of it. The slip wall particles
+    /// around the line keep the viscous step's tangential velocity (no pressure correction:
+    /// their one-sided pressure gradient fed a growing wall mode at a receding 150 deg line).
+    Extended,
 }
 
 fn default_contact_line_slip() -> f64 {
@@ -439,6 +461,7 @@ impl Default for Scheme {
             pressure_stabilisation: default_pressure_stabilisation(),
             wetting: WettingScheme::default(),
             contact_line_slip: default_contact_line_slip(),
+            contact_line: ContactLineScheme::default(),
         }
     }
 }

@@ -84,6 +84,11 @@ fn errors_name_the_field() {
         v["scheme"] = serde_json::json!({ k: bad });
         assert_eq!(field_of(v), format!("scheme.{k}"), "{k} = {bad}");
     }
+    let mut v = base();
+    v["scheme"] = serde_json::json!({"contact_line": "sticky"});
+    let e = Scene::from_value(v).unwrap_err();
+    assert_eq!(e.field, "scheme.contact_line");
+    assert!(e.reason.contains("extended"), "{}", e.reason);
 }
 
 #[test]
