@@ -204,8 +204,9 @@ impl Wetting {
             if phi_i.abs() >= band || phi_i == 0.0 {
                 continue;
             }
-            // The nearest contact point: (distance^2, x_c - x_i, x_j - x_i, wall j, t_w).
-            let mut best: Option<(f64, Vec2, Vec2, usize, Vec2)> = None;
+            // The nearest contact point: (distance^2, x_c - x_i, x_j - x_i, wall j, its side,
+            // t_w).
+            let mut best: Option<(f64, Vec2, Vec2, usize, usize, Vec2)> = None;
             for e in nb.range(i) {
                 let j = nb.index[e] as usize;
                 if j >= nw || parts.phi[j] <= 0.0 {
@@ -234,10 +235,10 @@ impl Wetting {
                         continue;
                     }
                     let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
-                    best = Some((d2, xc, oj, j, [-d[0] / l, -d[1] / l]));
+                    best = Some((d2, xc, oj, j, side, [-d[0] / l, -d[1] / l]));
                 }
             }
-            let Some((_, xc, oj, j, tw)) = best else {
+            let Some((_, xc, oj, j, side, tw)) = best else {
                 continue;
             };
             // A contact point is where the phases meet next to the wall.
@@ -256,9 +257,6 @@ impl Wetting {
                     }
                 }
             }
-            let Some(side) = side_of(parts.wall_normal[j]) else {
-                continue;
-            };
             if !(wet && dry) {
                 continue;
             }

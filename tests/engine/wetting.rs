@@ -244,9 +244,16 @@ fn extended_over_seeds(theta: &str, seeds: u64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// How many of the runs reach the angle within `tol` degrees on both sides.
-fn within(runs: &[(f64, f64)], tol: f64) -> usize {
-    runs.iter().filter(|r| r.0 < tol).count()
+/// Runs `extended_over_seeds` and asserts that at least `min_within` of them reach the angle
+/// within `tol` degrees on both sides and that every contour-area error is below `area`.
+fn check_extended(theta: &str, seeds: u64, tol: f64, min_within: usize, area: f64) {
+    let runs = extended_over_seeds(theta, seeds);
+    eprintln!("extended {theta}: {runs:?}");
+    assert!(
+        runs.iter().filter(|r| r.0 < tol).count() >= min_within,
+        "{runs:?}"
+    );
+    assert!(runs.iter().all(|r| r.1.abs() < area), "{runs:?}");
 }
 
 #[test]
@@ -255,10 +262,7 @@ fn extended_contact_line_spreads_to_60_degrees_over_seeds() {
     // seeds 0..5 reads (worse side) 2.0, 13.4, 3.3, diverged, 21.1, 4.4 deg (1 of 6 within
     // 2 deg). Extended (measured): 1.5, 1.8, 0.6, 0.4, 1.7, 17.4 deg (seed 5: one side
     // overshoots), contour area +0.53, +1.22, +0.55, +0.44, +0.54, +1.37 %.
-    let runs = extended_over_seeds("60", 6);
-    eprintln!("extended 60: {runs:?}");
-    assert!(within(&runs, 2.0) >= 5, "{runs:?}");
-    assert!(runs.iter().all(|r| r.1.abs() < 0.015), "{runs:?}");
+    check_extended("60", 6, 2.0, 5, 0.015);
 }
 
 #[test]
@@ -266,10 +270,7 @@ fn extended_contact_line_dewets_to_120_degrees_over_seeds() {
     // Default scheme, seeds 0..5 (worse side): 3.8, 0.7, 1.1, 14.6, 4.1, diverged (2 of 6
     // within 2 deg). Extended (measured): 1.1, 19.1, 3.9, 2.04, 1.0, 1.5 deg, contour area
     // -0.69, -0.47, -0.68, -0.68, -0.61, -0.65 %.
-    let runs = extended_over_seeds("120", 6);
-    eprintln!("extended 120: {runs:?}");
-    assert!(within(&runs, 2.1) >= 4, "{runs:?}");
-    assert!(runs.iter().all(|r| r.1.abs() < 0.008), "{runs:?}");
+    check_extended("120", 6, 2.1, 4, 0.008);
 }
 
 #[test]
@@ -278,10 +279,7 @@ fn extended_contact_line_spreads_to_30_degrees_over_seeds() {
     // 20.8 / 20.3). Extended (measured): 1.4, 11.0, 1.6 deg; contour area +1.2, +2.4,
     // +4.7 % (target 1 %, NOT met: the particles keep their area, the c~ = 0.5 contour of a
     // cap 5.6 dx thick, under 2 h, reads it thick).
-    let runs = extended_over_seeds("30", 3);
-    eprintln!("extended 30: {runs:?}");
-    assert!(within(&runs, 2.0) >= 2, "{runs:?}");
-    assert!(runs.iter().all(|r| r.1.abs() < 0.05), "{runs:?}");
+    check_extended("30", 3, 2.0, 2, 0.05);
 }
 
 /// A 1 mm water drop in air (SI: rho 1000 / 1.2 kg/m^3, mu 1e-3 / 1.8e-5 Pa s, sigma
