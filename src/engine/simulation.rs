@@ -23,7 +23,7 @@ use super::sparse::Csr;
 use super::surface_tension::{Curvature, Interface};
 use super::timestep::{choose_dt, DtLimit};
 use super::viscous::{Viscous, ViscousInput};
-use super::wetting::{Placement, Wetting};
+use super::wetting::{LineModel, Placement, Wetting};
 use super::EngineError;
 
 /// Names of the pipeline stages.
@@ -847,6 +847,17 @@ impl Simulation {
                 let band = 2.0 * self.h + self.dx;
                 w.extend_at_contact_lines(&mut self.parts, &self.nb, self.h, band);
             }
+            let line_force = self
+                .wetting
+                .as_ref()
+                .is_some_and(|w| w.model() == LineModel::Force);
+            if line_force {
+                let (dom, h, dx) = (self.domain, self.h, self.dx);
+                if let Some(w) = self.wetting.as_mut() {
+                    w.find_contact_points(&self.parts, &self.nb, &dom, h, dx);
+                    w.extend_from_points(&mut self.parts, &self.nb, &dom, h, 2.0 * h + dx);
+                }
+            }
             let method = match self.scene.scheme.curvature {
                 crate::scene::CurvatureScheme::LevelSet => Curvature::LevelSet,
                 crate::scene::CurvatureScheme::Colour => Curvature::Colour,
@@ -861,6 +872,21 @@ impl Simulation {
                 method,
                 &mut self.force,
             );
+            if line_force {
+                let (dom, h, vol) = (self.domain, self.h, self.particle_area());
+                if let Some(w) = self.wetting.as_mut() {
+                    w.line_force(
+                        &self.parts,
+                        &self.nb,
+                        &dom,
+                        &self.rho,
+                        h,
+                        vol,
+                        sigma,
+                        &mut self.force,
+                    );
+                }
+            }
             if let Some(k) = self
                 .stages
                 .iter()
@@ -1084,6 +1110,10 @@ fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
         placement,
         scene.scheme.contact_line_slip,
         base,
-        scene.scheme.contact_line == crate::scene::ContactLineScheme::Extended,
+        match scene.scheme.contact_line {
+            crate::scene::ContactLineScheme::Fitted => LineModel::Fitted,
+            crate::scene::ContactLineScheme::Extended => LineModel::Extended,
+            crate::scene::ContactLineScheme::Force => LineModel::Force,
+        },
     )
 }

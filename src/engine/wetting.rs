@@ -18,7 +18,7 @@
 
 use nalgebra::{SMatrix, SVector};
 
-use super::domain::Vec2;
+use super::domain::{Box2, Vec2};
 use super::least_squares::kernel;
 use super::neighbours::Neighbours;
 use super::particles::{Particles, WallBc};
@@ -58,10 +58,45 @@ pub struct Wetting {
     base_bc: Vec<WallBc>,
     /// Scratch: gathered fluid particles (index, offset from the wall particle).
     gather: Vec<(u32, Vec2)>,
-    /// The extended level set next to contact lines (`scheme.contact_line = "extended"`).
-    extended: bool,
+    /// The treatment next to contact lines (`scheme.contact_line`).
+    model: LineModel,
     /// Scratch: phi updates of `extend_at_contact_lines`.
     updates: Vec<(u32, f64)>,
+    /// The contact points of the step (`LineModel::Force`).
+    points: Vec<ContactPoint>,
+}
+
+/// The treatment next to a contact line (the scene's `scheme.contact_line`).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum LineModel {
+    /// phi carried and re-initialised as everywhere else; the angle enters through the wall phi.
+    Fitted,
+    /// The level set extended through the wall at theta next to each contact point.
+    Extended,
+    /// A neutral wall phi and the unbalanced Young force at each contact point (see
+    /// `Wetting::line_force`).
+    Force,
+}
+
+/// A contact point found by `Wetting::find_contact_points`.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ContactPoint {
+    /// Position on the wall line (m).
+    pub x: Vec2,
+    /// Side of the box the wall is on (0 x_min, 1 x_max, 2 y_min, 3 y_max).
+    pub side: usize,
+    /// Unit tangent of the wall pointing into the phi > 0 phase.
+    pub tw: Vec2,
+    /// Unit normal of the interface at x, pointing into the phi > 0 phase.
+    pub n: Vec2,
+    /// The local (dynamic) angle inside the phi > 0 phase (rad).
+    pub theta: f64,
+    /// The static angle imposed there (rad, phi > 0 side).
+    pub theta_eq: f64,
+    /// Curvature of the fitted interface at x (1/m, positive when it bends towards phi > 0).
+    pub kappa: f64,
+    /// A wall particle next to the point (its neighbour lists seed the gathers).
+    wall: u32,
 }
 
 /// Cubic Taylor basis at scaled offset d = (x, y) / h: 1, x, y, x^2, xy, y^2, x^3, x^2 y, x y^2, y^3.
@@ -144,7 +179,7 @@ impl Wetting {
         placement: Placement,
         slip_width: f64,
         base_bc: Vec<WallBc>,
-        extended: bool,
+        model: LineModel,
     ) -> Self {
         let theta = angles_deg.map(|a| {
             let t = a.to_radians();
@@ -160,21 +195,32 @@ impl Wetting {
             slip_width,
             base_bc,
             gather: Vec::new(),
-            extended,
+            model,
             updates: Vec::new(),
+            points: Vec::new(),
         }
     }
 
     /// True when wall particle i's tangential velocity takes part in the pressure correction:
     /// always for a free-slip wall of the scene, and for the contact-line slip zone of a no-slip
-    /// wall unless the extended scheme keeps it out.
+    /// wall unless the extended or the force scheme keeps it out.
     pub fn slip_corrected(&self, i: usize) -> bool {
-        !(self.extended && self.base_bc.get(i) == Some(&WallBc::NoSlip))
+        !(self.model != LineModel::Fitted && self.base_bc.get(i) == Some(&WallBc::NoSlip))
     }
 
     /// Whether the extended level set next to contact lines is on.
     pub fn extended(&self) -> bool {
-        self.extended
+        self.model == LineModel::Extended
+    }
+
+    /// The treatment next to contact lines.
+    pub fn model(&self) -> LineModel {
+        self.model
+    }
+
+    /// The contact points of the step (`LineModel::Force`; empty otherwise).
+    pub fn points(&self) -> &[ContactPoint] {
+        &self.points
     }
 
     /// The extended level set next to contact lines (`scheme.contact_line = "extended"`).
@@ -284,6 +330,248 @@ impl Wetting {
         self.updates.len()
     }
 
+    /// The contact points of the step for `LineModel::Force` (METHOD.md 6a; issue #4 note,
+    /// session 9). A candidate is a sign change of the wall phi between adjacent wall particles
+    /// j, k of one side (x_c0 = x_j + (x_k - x_j) phi_j / (phi_j - phi_k)) with a zero crossing
+    /// of the fluid's phi within h of it (a spurious sign change of the extrapolated wall phi
+    /// under a drop has none; the phases are no test: at a small angle the liquid wedge next to
+    /// the line holds no particle); candidates within h of one already found are the same
+    /// point. Around each, the zero crossings of phi between close fluid pairs within
+    /// 2 h are fitted by a quadratic b = c0 + c1 a + c2 a^2 in the frame of their principal
+    /// direction (kernel weights): the point x_c is where the curve meets the wall line, and the
+    /// local angle theta_d inside the phi > 0 phase is that of the curve's tangent T there
+    /// (pointing into the box) against t_w, the wall tangent towards phi > 0:
+    ///     theta_d = atan2(T . e_n, T . t_w),   e_n = -n_w.
+    /// Returns the number of points.
+    pub fn find_contact_points(
+        &mut self,
+        parts: &Particles,
+        nb: &Neighbours,
+        dom: &Box2,
+        h: f64,
+        dx: f64,
+    ) -> usize {
+        let nw = parts.n_wall;
+        self.points.clear();
+        let pair2 = (1.5 * dx) * (1.5 * dx);
+        let reach = 2.0 * h;
+        let mut crossings: Vec<Vec2> = Vec::new();
+        let mut seen: Vec<u32> = Vec::new();
+        for j in 0..nw {
+            let pj = parts.phi[j];
+            if pj <= 0.0 {
+                continue;
+            }
+            let Some(side) = side_of(parts.wall_normal[j]) else {
+                continue;
+            };
+            for e in nb.range(j) {
+                let k = nb.index[e] as usize;
+                let d = nb.offset[e];
+                if k >= nw
+                    || parts.phi[k] > 0.0
+                    || side_of(parts.wall_normal[k]) != Some(side)
+                    || d[0] * d[0] + d[1] * d[1] > pair2
+                {
+                    continue;
+                }
+                let s = pj / (pj - parts.phi[k]);
+                // x_c0 relative to x_j.
+                let c0 = [s * d[0], s * d[1]];
+                let xc0 = dom.wrap([parts.x[j][0] + c0[0], parts.x[j][1] + c0[1]]);
+                let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
+                let tw = [-d[0] / l, -d[1] / l];
+                if self.points.iter().any(|p| {
+                    let r = dom.offset(p.x, xc0);
+                    p.side == side && r[0] * r[0] + r[1] * r[1] < h * h
+                }) {
+                    continue;
+                }
+                gather_near(&mut self.gather, nb, nw, j, c0, reach, false);
+                // Zero crossings between close pairs with one end gathered (each pair once: from
+                // its phi > 0 end, or from its other end when that one is not gathered; a thin
+                // liquid wedge holds few particles), offsets from x_c0.
+                crossings.clear();
+                seen.clear();
+                seen.extend(self.gather.iter().map(|g| g.0));
+                for &(a, oa) in &self.gather {
+                    let fa = parts.phi[a as usize];
+                    for e2 in nb.range(a as usize) {
+                        let b = nb.index[e2] as usize;
+                        let ob = nb.offset[e2];
+                        let fb = parts.phi[b];
+                        if b < nw || ob[0] * ob[0] + ob[1] * ob[1] > pair2 {
+                            continue;
+                        }
+                        let from_positive = fa > 0.0 && fb <= 0.0;
+                        let from_other =
+                            fa <= 0.0 && fb > 0.0 && seen.binary_search(&(b as u32)).is_err();
+                        if !(from_positive || from_other) {
+                            continue;
+                        }
+                        let t = fa / (fa - fb);
+                        let z = [oa[0] + t * ob[0], oa[1] + t * ob[1]];
+                        if z[0] * z[0] + z[1] * z[1] <= reach * reach {
+                            crossings.push(z);
+                        }
+                    }
+                }
+                // A contact point is where an interface meets the wall: a crossing within h of it
+                // (a spurious sign change of the extrapolated wall phi under a drop has none).
+                if !crossings.iter().any(|z| z[0] * z[0] + z[1] * z[1] < h * h) {
+                    continue;
+                }
+                let nwl = parts.wall_normal[j];
+                let en = [-nwl[0], -nwl[1]];
+                let Some((t_c, theta, kappa)) = fit_contact(&crossings, tw, en, reach) else {
+                    continue;
+                };
+                if t_c.abs() > h {
+                    continue;
+                }
+                let x = dom.wrap([xc0[0] + t_c * tw[0], xc0[1] + t_c * tw[1]]);
+                let n = [
+                    theta.sin() * tw[0] - theta.cos() * en[0],
+                    theta.sin() * tw[1] - theta.cos() * en[1],
+                ];
+                self.points.push(ContactPoint {
+                    x,
+                    side,
+                    tw,
+                    n,
+                    theta,
+                    theta_eq: self.theta[side],
+                    kappa,
+                    wall: j as u32,
+                });
+            }
+        }
+        self.points.len()
+    }
+
+    /// The level set next to each contact point extended through the wall along the local
+    /// interface (`LineModel::Force`), the circle osculating the fitted interface at x_c
+    /// (curvature kappa_c, centre c = x_c + n / kappa_c, n the interface normal there):
+    ///     phi_C(x) = sgn(kappa_c) (1 / |kappa_c| - |x - c|)
+    /// (the line (x - x_c) . n when |kappa_c| h < 1e-3). A fluid particle x within 2 h of x_c
+    /// with |phi| or |phi_C| below `band` whose foot on the tangent line, x - ((x - x_c) . n) n,
+    /// lies beyond the wall takes phi_C if it has phi's sign and |phi_C| < 4 |phi| + h (as
+    /// `extend_at_contact_lines`, with the measured angle and curvature in place of the imposed
+    /// angle and a straight line); the wall particles within 2 h take phi_C. The curvature next
+    /// to the line is then that of the interface, not of the circles a Euclidean distance to the
+    /// point has (or zero, as a straight extension and the first-order wall values gave: a
+    /// curvature deficit at the wall that bent the interface there). Where the band test reads
+    /// |phi_C| too: ahead of an advancing line the gas next to the wall keeps its old, far
+    /// distance (the re-initialisation only makes small corrections), which held the wall phi
+    /// negative and pinned the line. Returns the number of particles set.
+    pub fn extend_from_points(
+        &mut self,
+        parts: &mut Particles,
+        nb: &Neighbours,
+        dom: &Box2,
+        h: f64,
+        band: f64,
+    ) -> usize {
+        let nw = parts.n_wall;
+        self.updates.clear();
+        let reach = 2.0 * h;
+        for p in &self.points {
+            let en = {
+                let w = parts.wall_normal[p.wall as usize];
+                [-w[0], -w[1]]
+            };
+            let j = p.wall as usize;
+            let c0 = dom.offset(parts.x[j], p.x);
+            gather_near(&mut self.gather, nb, nw, j, c0, reach, true);
+            let circle = p.kappa.abs() * h >= 1e-3;
+            let value = |o: Vec2| -> f64 {
+                if circle {
+                    let r = 1.0 / p.kappa;
+                    let d = [o[0] - p.n[0] * r, o[1] - p.n[1] * r];
+                    p.kappa.signum() * (r.abs() - (d[0] * d[0] + d[1] * d[1]).sqrt())
+                } else {
+                    o[0] * p.n[0] + o[1] * p.n[1]
+                }
+            };
+            for &(a, o) in &self.gather {
+                let f = parts.phi[a as usize];
+                let pc = value(o);
+                if a as usize >= nw {
+                    let pl = o[0] * p.n[0] + o[1] * p.n[1];
+                    let foot = [o[0] - pl * p.n[0], o[1] - pl * p.n[1]];
+                    let beyond = foot[0] * en[0] + foot[1] * en[1] < 0.0;
+                    if f.abs().min(pc.abs()) >= band || f == 0.0 {
+                        continue;
+                    }
+                    if beyond && pc.signum() == f.signum() && pc.abs() < 4.0 * f.abs() + h {
+                        self.updates.push((a, pc));
+                    }
+                } else if side_of(parts.wall_normal[a as usize]) == Some(p.side) && pc.abs() < band
+                {
+                    self.updates.push((a, pc));
+                }
+            }
+        }
+        // A particle near two points keeps the smaller distance.
+        self.updates
+            .sort_by(|a, b| a.0.cmp(&b.0).then(a.1.abs().total_cmp(&b.1.abs())));
+        self.updates.dedup_by_key(|u| u.0);
+        for &(i, v) in &self.updates {
+            parts.phi[i as usize] = v;
+        }
+        self.updates.len()
+    }
+
+    /// Add the unbalanced Young force at each contact point to the force density `force`
+    /// (`LineModel::Force`): per unit length of the line (N/m in 2D)
+    ///     F = sigma (cos theta_e - cos theta_d) (-t_w),
+    /// along the wall towards the phi < 0 phase when theta_d > theta_e (the line advances) and
+    /// back when theta_d < theta_e; it vanishes at theta_d = theta_e, where a circular cap is an
+    /// equilibrium of the CSF force with the neutral wall phi (constant curvature). It is spread
+    /// over the fluid particles within h of x_c with weights rho_i W(r / h), so the
+    /// acceleration it gives is smooth across the density jump:
+    ///     f_i = F rho_i W_i / sum_j rho_j W_j V_j,   sum_i f_i V_i = F.
+    /// Returns the total |F| over the points (N/m).
+    #[allow(clippy::too_many_arguments)]
+    pub fn line_force(
+        &mut self,
+        parts: &Particles,
+        nb: &Neighbours,
+        dom: &Box2,
+        rho: &[f64],
+        h: f64,
+        volume: f64,
+        sigma: f64,
+        force: &mut [Vec2],
+    ) -> f64 {
+        let nw = parts.n_wall;
+        let mut total = 0.0;
+        for p in &self.points {
+            let fmag = sigma * (p.theta_eq.cos() - p.theta.cos());
+            let dir = [-p.tw[0], -p.tw[1]];
+            let j = p.wall as usize;
+            let c0 = dom.offset(parts.x[j], p.x);
+            gather_near(&mut self.gather, nb, nw, j, c0, h, false);
+            let sum: f64 = self
+                .gather
+                .iter()
+                .map(|&(a, o)| rho[a as usize] * kernel((o[0] * o[0] + o[1] * o[1]) / (h * h)))
+                .sum::<f64>()
+                * volume;
+            if sum <= 0.0 {
+                continue;
+            }
+            for &(a, o) in &self.gather {
+                let w = rho[a as usize] * kernel((o[0] * o[0] + o[1] * o[1]) / (h * h)) / sum;
+                let f = &mut force[a as usize];
+                f[0] += fmag * w * dir[0];
+                f[1] += fmag * w * dir[1];
+            }
+            total += fmag.abs();
+        }
+        total
+    }
+
     /// Set phi at the wall particles (first-order extrapolation from the fluid, then the angle
     /// condition near the interface) and their velocity condition for this step.
     pub fn apply(&mut self, parts: &mut Particles, nb: &Neighbours, h: f64) -> WallStats {
@@ -293,7 +581,8 @@ impl Wetting {
             let first = extrapolate_first_order(parts, nb, i, h);
             let mut phi = first.unwrap_or(parts.phi[i]);
             let side = side_of(parts.wall_normal[i]);
-            if let (Some(side), true) = (side, phi.abs() < 2.0 * h) {
+            let neutral = self.model == LineModel::Force;
+            if let (Some(side), true, false) = (side, phi.abs() < 2.0 * h, neutral) {
                 stats.candidates += 1;
                 // The constrained value must agree with the plain extrapolation in sign and
                 // stay within h of it: a spurious root of the one-sided cubic along the wall
@@ -483,4 +772,167 @@ pub fn extrapolate_first_order(
         r += w * parts.phi[j] * p;
     }
     m.cholesky().map(|ch| ch.solve(&r)[0])
+}
+
+/// The particles within `reach` of the point x_j + `c0` (wall particle j's neighbours and
+/// theirs: the lists have radius h, so this covers `reach` <= 2 h - |c0|), as (index, offset
+/// from the point), sorted by index without repeats; wall particles only when `walls`.
+/// Allocation-free: `out` is the caller's reused scratch.
+#[allow(clippy::too_many_arguments)]
+fn gather_near(
+    out: &mut Vec<(u32, Vec2)>,
+    nb: &Neighbours,
+    nw: usize,
+    j: usize,
+    c0: Vec2,
+    reach: f64,
+    walls: bool,
+) {
+    out.clear();
+    let r2 = reach * reach;
+    for e1 in nb.range(j) {
+        let a = nb.index[e1] as usize;
+        let oa = [nb.offset[e1][0] - c0[0], nb.offset[e1][1] - c0[1]];
+        if (walls || a >= nw) && oa[0] * oa[0] + oa[1] * oa[1] <= r2 {
+            out.push((a as u32, oa));
+        }
+        // Second hops from fluid particles (and from the walls too when they are gathered).
+        if a < nw && a != j && !walls {
+            continue;
+        }
+        for e2 in nb.range(a) {
+            let b = nb.index[e2] as usize;
+            let ob = [oa[0] + nb.offset[e2][0], oa[1] + nb.offset[e2][1]];
+            if (walls || b >= nw) && ob[0] * ob[0] + ob[1] * ob[1] <= r2 {
+                out.push((b as u32, ob));
+            }
+        }
+    }
+    out.sort_by_key(|g| g.0);
+    out.dedup_by_key(|g| g.0);
+}
+
+/// The contact point and local angle from zero crossings `pts` (offsets from a first guess on
+/// the wall line): a quadratic b = c0 + c1 a + c2 a^2 fitted with kernel weights (radius
+/// `reach`) in the frame (u, u_perp) of the points' principal direction, met with the wall line
+/// (e_n . p = 0, e_n into the box) by Newton's method. Returns (t_c, theta_d): the point's
+/// coordinate along `tw` and the angle of the curve's tangent there against `tw` (rad, in
+/// (0, pi)); None with fewer than 4 points or a degenerate fit.
+fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64, f64)> {
+    if pts.len() < 4 {
+        return None;
+    }
+    let w: Vec<f64> = pts
+        .iter()
+        .map(|p| kernel((p[0] * p[0] + p[1] * p[1]) / (reach * reach)).max(1e-3))
+        .collect();
+    let ws: f64 = w.iter().sum();
+    let mean = pts.iter().zip(&w).fold([0.0; 2], |m, (p, wi)| {
+        [m[0] + wi * p[0] / ws, m[1] + wi * p[1] / ws]
+    });
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for (p, wi) in pts.iter().zip(&w) {
+        let d = [p[0] - mean[0], p[1] - mean[1]];
+        sxx += wi * d[0] * d[0];
+        sxy += wi * d[0] * d[1];
+        syy += wi * d[1] * d[1];
+    }
+    // Principal direction of the 2 x 2 covariance.
+    let ang = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let mut u = [ang.cos(), ang.sin()];
+    if u[0] * en[0] + u[1] * en[1] < 0.0 {
+        u = [-u[0], -u[1]];
+    }
+    let up = [-u[1], u[0]];
+    let scale = reach;
+    let mut m = nalgebra::Matrix3::<f64>::zeros();
+    let mut r = nalgebra::Vector3::<f64>::zeros();
+    for (p, wi) in pts.iter().zip(&w) {
+        let a = (p[0] * u[0] + p[1] * u[1]) / scale;
+        let b = (p[0] * up[0] + p[1] * up[1]) / scale;
+        let v = nalgebra::Vector3::new(1.0, a, a * a);
+        m += *wi * v * v.transpose();
+        r += *wi * b * v;
+    }
+    let c = m.cholesky()?.solve(&r);
+    let (un, upn) = (u[0] * en[0] + u[1] * en[1], up[0] * en[0] + up[1] * en[1]);
+    // eta(a) = a u_n + b(a) up_n = 0.
+    let mut a = 0.0;
+    for _ in 0..20 {
+        let b = c[0] + c[1] * a + c[2] * a * a;
+        let g = un + (c[1] + 2.0 * c[2] * a) * upn;
+        if g.abs() < 1e-9 {
+            return None;
+        }
+        let da = -(a * un + b * upn) / g;
+        a += da.clamp(-0.5, 0.5);
+        if da.abs() < 1e-12 {
+            break;
+        }
+    }
+    if !a.is_finite() || a.abs() > 2.0 {
+        return None;
+    }
+    let b = c[0] + c[1] * a + c[2] * a * a;
+    let s = c[1] + 2.0 * c[2] * a;
+    let mut tg = [u[0] + s * up[0], u[1] + s * up[1]];
+    if tg[0] * en[0] + tg[1] * en[1] < 0.0 {
+        tg = [-tg[0], -tg[1]];
+    }
+    let theta = (tg[0] * en[0] + tg[1] * en[1]).atan2(tg[0] * tw[0] + tg[1] * tw[1]);
+    let pc = [
+        (a * u[0] + b * up[0]) * scale,
+        (a * u[1] + b * up[1]) * scale,
+    ];
+    let t_c = pc[0] * tw[0] + pc[1] * tw[1];
+    // Signed curvature (positive when the curve bends towards phi > 0, as kappa = 1 / R of a
+    // drop): kappa = b'' (u_perp . n) / (1 + b'^2), n the unit normal into phi > 0.
+    let n = [
+        theta.sin() * tw[0] - theta.cos() * en[0],
+        theta.sin() * tw[1] - theta.cos() * en[1],
+    ];
+    let b2 = 2.0 * c[2] / scale;
+    let kappa = b2 * (up[0] * n[0] + up[1] * n[1]) / (1.0 + s * s);
+    (theta.is_finite() && t_c.is_finite() && kappa.is_finite()).then_some((t_c, theta, kappa))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::fit_contact;
+
+    /// Zero crossings on a circle of radius R meeting the wall y = 0 at x = 0 at theta (liquid
+    /// towards +x): the fit recovers the angle, the contact point and the curvature 1 / R.
+    #[test]
+    fn contact_fit_recovers_a_circular_cap() {
+        let r = 1.0;
+        let reach = 0.6;
+        let guess = [0.05, 0.0];
+        for deg in [20.0_f64, 45.0, 60.0, 90.0, 120.0, 150.0, 165.0] {
+            let th = deg.to_radians();
+            // Centre x_c + R n, n = (sin theta, -cos theta) the normal into the liquid.
+            let c = [r * th.sin(), -r * th.cos()];
+            let pts: Vec<[f64; 2]> = (0..400)
+                .map(|k| 2.0 * std::f64::consts::PI * k as f64 / 400.0)
+                .map(|a| [c[0] + r * a.cos(), c[1] + r * a.sin()])
+                .filter(|p| p[1] > 0.02 && p[0].hypot(p[1]) < reach)
+                .step_by(2)
+                .map(|p| [p[0] - guess[0], p[1] - guess[1]])
+                .collect();
+            let (t_c, theta, kappa) =
+                fit_contact(&pts, [1.0, 0.0], [0.0, 1.0], reach).expect("a fit");
+            // Measured: |theta error| <= 0.18 deg, |x_c error| <= 2.5e-4 R, kappa 4-6.5 % low
+            // (a quadratic over an arc of 0.6 R) for 20..150 deg; at 165 deg (the interface
+            // folds back over the wall within the reach) +2.25 deg, x_c 0.012 R, kappa +5.6 %.
+            let (tt, tx, tk) = if deg > 160.0 {
+                (2.5, 0.015, 0.07)
+            } else {
+                (0.2, 3e-4, 0.07)
+            };
+            let e = (theta.to_degrees() - deg, t_c + guess[0], kappa * r - 1.0);
+            assert!(
+                e.0.abs() < tt && e.1.abs() < tx * r && e.2.abs() < tk,
+                "{deg}: {e:?}"
+            );
+        }
+    }
 }

@@ -398,6 +398,15 @@ pub enum ContactLineScheme {
     /// around the line keep the viscous step's tangential velocity (no pressure correction:
     /// their one-sided pressure gradient fed a growing wall mode at a receding 150 deg line).
     Extended,
+    /// The wall phi a neutral extrapolation of the fluid's (no angle condition), and at each
+    /// contact point the unbalanced Young force sigma (cos theta - cos theta_d) along the wall,
+    /// theta_d the local angle of a quadratic fitted to the zero crossings next to the point;
+    /// the level set there (the fluid where the foot lies beyond the wall, and the wall
+    /// particles) taken from the circle osculating the fit, so the curvature next to the line
+    /// is the interface's. A circular cap of any angle is an equilibrium of the CSF force with
+    /// a neutral wall: the force alone sets the angle, and vanishes when it is reached. The
+    /// slip zone as in `extended` (issue #4 note, session 9).
+    Force,
 }
 
 fn default_contact_line_slip() -> f64 {

@@ -220,21 +220,24 @@ fn sessile_caps_at_30_and_150_hold_their_angle() {
     }
 }
 
-/// The extended contact-line scheme (`scheme.contact_line = "extended"`, shifting 0.1) from a
-/// half-disc at R0/dx = 10, 6 reference times, over the jitter seeds 0..n: every run must
-/// complete; returns the worse side's |angle error| and the contour-area error per seed.
-fn extended_over_seeds(theta: &str, seeds: u64) -> Vec<(f64, f64)> {
+/// A contact-line scheme (`scheme.contact_line`, shifting 0.1, plus `sets`) from a half-disc
+/// at R0/dx = 10, 6 reference times, over the jitter seeds 0..n: every run must complete;
+/// returns the worse side's |angle error| and the contour-area error per seed.
+fn over_seeds(scheme: &str, theta: &str, seeds: u64, sets: &[(&str, &str)]) -> Vec<(f64, f64)> {
+    let scheme = format!("\"{scheme}\"");
     (0..seeds)
         .map(|seed| {
             let seed = seed.to_string();
-            let s = run_sessile(&[
+            let mut all = vec![
                 ("theta", theta),
                 ("resolution", "10"),
                 ("end_times", "6"),
                 ("seed", &seed),
-                ("scheme.contact_line", "\"extended\""),
+                ("scheme.contact_line", &scheme),
                 ("scheme.shifting", "0.1"),
-            ]);
+            ];
+            all.extend_from_slice(sets);
+            let s = run_sessile(&all);
             let e = |k| super::support::error_of(&s, k);
             let worse = e("contact_angle_left")
                 .abs()
@@ -244,16 +247,32 @@ fn extended_over_seeds(theta: &str, seeds: u64) -> Vec<(f64, f64)> {
         .collect()
 }
 
-/// Runs `extended_over_seeds` and asserts that at least `min_within` of them reach the angle
-/// within `tol` degrees on both sides and that every contour-area error is below `area`.
-fn check_extended(theta: &str, seeds: u64, tol: f64, min_within: usize, area: f64) {
-    let runs = extended_over_seeds(theta, seeds);
-    eprintln!("extended {theta}: {runs:?}");
+/// Runs `over_seeds` and asserts that at least `min_within` of them reach the angle within
+/// `tol` degrees on both sides and that every contour-area error is below `area`; returns the
+/// runs for further checks.
+#[allow(clippy::too_many_arguments)]
+fn check_over_seeds(
+    scheme: &str,
+    theta: &str,
+    seeds: u64,
+    sets: &[(&str, &str)],
+    tol: f64,
+    min_within: usize,
+    area: f64,
+) -> Vec<(f64, f64)> {
+    let runs = over_seeds(scheme, theta, seeds, sets);
+    eprintln!("{scheme} {theta}: {runs:?}");
     assert!(
         runs.iter().filter(|r| r.0 < tol).count() >= min_within,
         "{runs:?}"
     );
     assert!(runs.iter().all(|r| r.1.abs() < area), "{runs:?}");
+    runs
+}
+
+/// `check_over_seeds` for `scheme.contact_line = "extended"`.
+fn check_extended(theta: &str, seeds: u64, tol: f64, min_within: usize, area: f64) {
+    check_over_seeds("extended", theta, seeds, &[], tol, min_within, area);
 }
 
 #[test]
@@ -280,6 +299,64 @@ fn extended_contact_line_spreads_to_30_degrees_over_seeds() {
     // +4.7 % (target 1 %, NOT met: the particles keep their area, the c~ = 0.5 contour of a
     // cap 5.6 dx thick, under 2 h, reads it thick).
     check_extended("30", 3, 2.0, 2, 0.05);
+}
+
+/// The contact-line force scheme's settings in these tests: the stabilised projection (tau
+/// 0.01; without it a 30 deg run of seed 0 grew a pressure mode in the gas ahead of the line).
+const FORCE_SETS: &[(&str, &str)] = &[("scheme.pressure_stabilisation", "0.01")];
+
+#[test]
+fn force_contact_line_spreads_to_60_degrees_over_seeds() {
+    // `scheme.contact_line = "force"`: a neutral wall phi and the unbalanced Young force
+    // sigma (cos theta - cos theta_d) at each contact point. Measured over seeds 0..5 (worse
+    // side): 0.65, 0.17, 0.11, 0.32, 0.38, 0.20 deg, area +0.33 .. +0.48 % (default 1 of 6
+    // within 2 deg, extended 5 of 6). Seeds 0 and 1 here (CI time).
+    check_over_seeds("force", "60", 2, FORCE_SETS, 1.0, 2, 0.006);
+}
+
+#[test]
+fn force_contact_line_dewets_to_120_degrees_over_seeds() {
+    // Measured over seeds 0..5: 0.14, 0.56, 0.74, 0.58, 0.35, 0.56 deg, area -0.54 .. -0.62 %
+    // (default 2 of 6 within 2 deg, extended 4 of 6 within 2.1). Seeds 0 and 1 here.
+    check_over_seeds("force", "120", 2, FORCE_SETS, 1.0, 2, 0.007);
+}
+
+#[test]
+fn force_contact_line_spreads_to_30_degrees_over_seeds() {
+    // Measured over seeds 0..2: 2.85, 1.57, 1.62 deg; contour area +0.94, +1.48, +2.15 % (the
+    // 1 % target NOT met in two: a cap 5.6 dx thick, under 2 h, reads thick by its c~ = 0.5
+    // contour). Default: stalls 20-25 deg short; extended: 1.4, 11.0, 1.6 deg.
+    let runs = check_over_seeds("force", "30", 3, FORCE_SETS, 2.0, 2, 0.025);
+    assert!(runs.iter().all(|r| r.0 < 3.0), "{runs:?}");
+}
+
+#[test]
+fn force_contact_line_holds_on_a_side_wall_and_the_ceiling() {
+    // The 60 deg drop of seed 0 rotated onto x_max and the ceiling (same physics). Measured:
+    // x_max -0.08 / -0.23, ceiling -0.55 / -0.59 deg, area +0.43 / +0.41 % (x_min, not run
+    // here: +0.16 / +0.05, +0.33 %; the default: x_max -9.6 / -6.6 deg, x_min and ceiling
+    // diverge).
+    for side in ["1", "3"] {
+        let s = run_sessile(&[
+            ("theta", "60"),
+            ("resolution", "10"),
+            ("end_times", "6"),
+            ("side", side),
+            ("scheme.contact_line", "\"force\""),
+            ("scheme.shifting", "0.1"),
+            ("scheme.pressure_stabilisation", "0.01"),
+        ]);
+        let e = |k| super::support::error_of(&s, k);
+        eprintln!(
+            "force, side {side}: {:?}",
+            s.errors.as_ref().map(|e| &e.values)
+        );
+        assert!(
+            e("contact_angle_left").abs() < 1.0 && e("contact_angle_right").abs() < 1.0,
+            "side {side}"
+        );
+        assert!(e("liquid_area").abs() < 0.006, "side {side}");
+    }
 }
 
 /// A 1 mm water drop in air (SI: rho 1000 / 1.2 kg/m^3, mu 1e-3 / 1.8e-5 Pa s, sigma
