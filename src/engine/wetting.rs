@@ -64,6 +64,8 @@ pub struct Wetting {
     updates: Vec<(u32, f64)>,
     /// The contact points of the step (`LineModel::Force`).
     points: Vec<ContactPoint>,
+    /// Scratch: zero crossings around a contact point (`find_contact_points`).
+    crossings: Vec<Vec2>,
 }
 
 /// The treatment next to a contact line (the scene's `scheme.contact_line`).
@@ -198,6 +200,7 @@ impl Wetting {
             model,
             updates: Vec::new(),
             points: Vec::new(),
+            crossings: Vec::new(),
         }
     }
 
@@ -355,8 +358,6 @@ impl Wetting {
         self.points.clear();
         let pair2 = (1.5 * dx) * (1.5 * dx);
         let reach = 2.0 * h;
-        let mut crossings: Vec<Vec2> = Vec::new();
-        let mut seen: Vec<u32> = Vec::new();
         for j in 0..nw {
             let pj = parts.phi[j];
             if pj <= 0.0 {
@@ -391,9 +392,7 @@ impl Wetting {
                 // Zero crossings between close pairs with one end gathered (each pair once: from
                 // its phi > 0 end, or from its other end when that one is not gathered; a thin
                 // liquid wedge holds few particles), offsets from x_c0.
-                crossings.clear();
-                seen.clear();
-                seen.extend(self.gather.iter().map(|g| g.0));
+                self.crossings.clear();
                 for &(a, oa) in &self.gather {
                     let fa = parts.phi[a as usize];
                     for e2 in nb.range(a as usize) {
@@ -404,26 +403,29 @@ impl Wetting {
                             continue;
                         }
                         let from_positive = fa > 0.0 && fb <= 0.0;
-                        let from_other =
-                            fa <= 0.0 && fb > 0.0 && seen.binary_search(&(b as u32)).is_err();
+                        let from_other = fa <= 0.0 && fb > 0.0 && !gathered(&self.gather, b as u32);
                         if !(from_positive || from_other) {
                             continue;
                         }
                         let t = fa / (fa - fb);
                         let z = [oa[0] + t * ob[0], oa[1] + t * ob[1]];
                         if z[0] * z[0] + z[1] * z[1] <= reach * reach {
-                            crossings.push(z);
+                            self.crossings.push(z);
                         }
                     }
                 }
                 // A contact point is where an interface meets the wall: a crossing within h of it
                 // (a spurious sign change of the extrapolated wall phi under a drop has none).
-                if !crossings.iter().any(|z| z[0] * z[0] + z[1] * z[1] < h * h) {
+                if !self
+                    .crossings
+                    .iter()
+                    .any(|z| z[0] * z[0] + z[1] * z[1] < h * h)
+                {
                     continue;
                 }
                 let nwl = parts.wall_normal[j];
                 let en = [-nwl[0], -nwl[1]];
-                let Some((t_c, theta, kappa)) = fit_contact(&crossings, tw, en, reach) else {
+                let Some((t_c, theta, kappa)) = fit_contact(&self.crossings, tw, en, reach) else {
                     continue;
                 };
                 if t_c.abs() > h {
@@ -581,8 +583,9 @@ impl Wetting {
             let first = extrapolate_first_order(parts, nb, i, h);
             let mut phi = first.unwrap_or(parts.phi[i]);
             let side = side_of(parts.wall_normal[i]);
-            let neutral = self.model == LineModel::Force;
-            if let (Some(side), true, false) = (side, phi.abs() < 2.0 * h, neutral) {
+            // The force scheme's wall phi is the neutral extrapolation: no angle condition.
+            let wanted = self.model != LineModel::Force && phi.abs() < 2.0 * h;
+            if let (Some(side), true) = (side, wanted) {
                 stats.candidates += 1;
                 // The constrained value must agree with the plain extrapolation in sign and
                 // stay within h of it: a spurious root of the one-sided cubic along the wall
@@ -812,6 +815,11 @@ fn gather_near(
     out.dedup_by_key(|g| g.0);
 }
 
+/// Whether particle `b` is in a gather (sorted by index).
+fn gathered(gather: &[(u32, Vec2)], b: u32) -> bool {
+    gather.binary_search_by_key(&b, |g| g.0).is_ok()
+}
+
 /// The contact point and local angle from zero crossings `pts` (offsets from a first guess on
 /// the wall line): a quadratic b = c0 + c1 a + c2 a^2 fitted with kernel weights (radius
 /// `reach`) in the frame (u, u_perp) of the points' principal direction, met with the wall line
@@ -822,16 +830,18 @@ fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64
     if pts.len() < 4 {
         return None;
     }
-    let w: Vec<f64> = pts
+    // Kernel weights, recomputed per pass (no allocation per contact point and step).
+    let weight = |p: &Vec2| kernel((p[0] * p[0] + p[1] * p[1]) / (reach * reach)).max(1e-3);
+    let ws: f64 = pts.iter().map(weight).sum();
+    let mean = pts
         .iter()
-        .map(|p| kernel((p[0] * p[0] + p[1] * p[1]) / (reach * reach)).max(1e-3))
-        .collect();
-    let ws: f64 = w.iter().sum();
-    let mean = pts.iter().zip(&w).fold([0.0; 2], |m, (p, wi)| {
-        [m[0] + wi * p[0] / ws, m[1] + wi * p[1] / ws]
-    });
+        .map(|p| (p, weight(p)))
+        .fold([0.0; 2], |m, (p, wi)| {
+            [m[0] + wi * p[0] / ws, m[1] + wi * p[1] / ws]
+        });
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
-    for (p, wi) in pts.iter().zip(&w) {
+    for p in pts {
+        let wi = weight(p);
         let d = [p[0] - mean[0], p[1] - mean[1]];
         sxx += wi * d[0] * d[0];
         sxy += wi * d[0] * d[1];
@@ -847,12 +857,13 @@ fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64
     let scale = reach;
     let mut m = nalgebra::Matrix3::<f64>::zeros();
     let mut r = nalgebra::Vector3::<f64>::zeros();
-    for (p, wi) in pts.iter().zip(&w) {
+    for p in pts {
+        let wi = weight(p);
         let a = (p[0] * u[0] + p[1] * u[1]) / scale;
         let b = (p[0] * up[0] + p[1] * up[1]) / scale;
         let v = nalgebra::Vector3::new(1.0, a, a * a);
-        m += *wi * v * v.transpose();
-        r += *wi * b * v;
+        m += wi * v * v.transpose();
+        r += wi * b * v;
     }
     let c = m.cholesky()?.solve(&r);
     let (un, upn) = (u[0] * en[0] + u[1] * en[1], up[0] * en[0] + up[1] * en[1]);
