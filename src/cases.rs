@@ -524,7 +524,24 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         }
     }
     let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
-    let (al, ar) = (get("contact_angle_left"), get("contact_angle_right"));
+    // Under gravity the drop is no circle: a circle fitted to its interface away from the wall
+    // reads a smaller angle and a wider base than it has (Bond 1, 90 deg, R0/dx 10: 74 deg and
+    // +7 % where the local angle reads 90.8 deg). The errors then take the local angle and the
+    // interface's own wall points.
+    let shaped = scene.gravity_vector().is_some();
+    let (al, ar) = if shaped {
+        (
+            get("contact_angle_local_left"),
+            get("contact_angle_local_right"),
+        )
+    } else {
+        (get("contact_angle_left"), get("contact_angle_right"))
+    };
+    let measured_width = get(if shaped {
+        "base_width_local"
+    } else {
+        "base_width"
+    });
     cv.analytic.push("contact_angle", theta_deg);
     cv.analytic.push("base_width", width);
     cv.analytic.push("height", height);
@@ -538,8 +555,7 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         "contact_angle_height_width",
         get("contact_angle_height_width") - theta_deg,
     );
-    cv.errors
-        .push("base_width", get("base_width") / width - 1.0);
+    cv.errors.push("base_width", measured_width / width - 1.0);
     cv.errors.push("height", get("height") / height - 1.0);
     cv.errors
         .push("liquid_area", get("liquid_area_contour") / area - 1.0);

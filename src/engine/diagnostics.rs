@@ -320,12 +320,23 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
                     contact_left: nan,
                     contact_right: nan,
                     base_width: nan,
+                    base_width_local: nan,
+                    contact_local: [nan; 2],
                     height: nan,
                 },
             ),
         };
         if let Some(ws) = wall_side {
-            for t in [c.contact_left, c.contact_right] {
+            // Under gravity the interface's own wall points (the circles' miss a puddle's
+            // edge: Bond 10, 90 deg, R0/dx 10, 5.04 wide against 3.96, contour area -12 %).
+            let ends = if scene.gravity_vector().is_some()
+                && c.contact_local.iter().all(|t| t.is_finite())
+            {
+                c.contact_local
+            } else {
+                [c.contact_left, c.contact_right]
+            };
+            for t in ends {
                 if t.is_finite() {
                     contact_points.push(match ws {
                         0 => [dom.min[0], t],
@@ -345,6 +356,7 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         r.push("contact_left", c.contact_left);
         r.push("contact_right", c.contact_right);
         r.push("base_width", c.base_width);
+        r.push("base_width_local", c.base_width_local);
         r.push("height", c.height);
     }
     // A drop on a wall: close its contour along the wall (the crossings stop about a spacing
@@ -556,8 +568,16 @@ pub struct WallContact {
     pub contact_left: f64,
     /// Right contact point.
     pub contact_right: f64,
-    /// Base width (m).
+    /// Base width (m): the gap between `contact_left` and `contact_right`.
     pub base_width: f64,
+    /// Base width between the interface's own wall points (m): each half's zero crossings
+    /// within 2 h of the wall, t fitted as a quadratic (a line with few points) in the distance
+    /// s from the wall and taken at s = 0. It follows a drop that is not a circle (a puddle
+    /// under gravity), where the circles' wall points, extrapolated from the interface away
+    /// from the wall, do not (Bond 1, 90 deg, R0/dx 10: circles +7 %). NaN for a container.
+    pub base_width_local: f64,
+    /// The interface's own wall points (t, as `contact_left` and `contact_right`).
+    pub contact_local: [f64; 2],
     /// Height of the interface above the wall (m).
     pub height: f64,
 }
@@ -615,6 +635,18 @@ pub fn wall_contact(
     let (al, tl) = half(&left, -1.0);
     let (ar, tr) = half(&right, 1.0);
     let w = tr - tl;
+    // Within 2 h of the wall, and below half the height (a puddle is flatter than 2 h).
+    let near = (2.0 * sim.h).min(0.5 * height);
+    let foot = |left_half: bool| -> f64 {
+        let mut pn: Vec<[f64; 2]> = ts
+            .iter()
+            .copied()
+            .filter(|p| (p[0] <= tmid) == left_half && p[1] <= near)
+            .collect();
+        pn.sort_by(|a, b| a[1].total_cmp(&b[1]));
+        wall_foot(&pn)
+    };
+    let local_points = [foot(true), foot(false)];
     // Local angles at the lowest crossing of each half (the contact point as the particles see
     // it, independent of the circle, which a flattened drop does not follow).
     let (e_t, n_w, origin): (Vec2, Vec2, Vec2) = match side {
@@ -653,8 +685,41 @@ pub fn wall_contact(
         contact_left: tl,
         contact_right: tr,
         base_width: w,
+        base_width_local: local_points[1] - local_points[0],
+        contact_local: local_points,
         height,
     })
+}
+
+/// t at s = 0 of the least-squares fit t = a + b s + c s^2 to interface points (t, s) next to a
+/// wall (a line with fewer than 6 points or when the quadratic is degenerate; NaN with fewer than 2).
+fn wall_foot(pts: &[[f64; 2]]) -> f64 {
+    let fit = |k: usize| -> Option<f64> {
+        let mut m = nalgebra::DMatrix::<f64>::zeros(k, k);
+        let mut r = nalgebra::DVector::<f64>::zeros(k);
+        for p in pts {
+            let v: Vec<f64> = (0..k).map(|e| p[1].powi(e as i32)).collect();
+            for a in 0..k {
+                r[a] += v[a] * p[0];
+                for b in 0..k {
+                    m[(a, b)] += v[a] * v[b];
+                }
+            }
+        }
+        let c = m.lu().solve(&r)?;
+        c[0].is_finite().then_some(c[0])
+    };
+    let spread = pts.last().map(|p| p[1]).unwrap_or(0.0) - pts.first().map(|p| p[1]).unwrap_or(0.0);
+    if pts.len() >= 6 && spread > 0.0 {
+        if let Some(t) = fit(3) {
+            return t;
+        }
+    }
+    if pts.len() >= 2 && spread > 0.0 {
+        fit(2).unwrap_or(f64::NAN)
+    } else {
+        f64::NAN
+    }
 }
 
 /// The meniscus between the two walls normal to `axis` (0: walls x_min and x_max; 1: y_min and
@@ -793,6 +858,8 @@ pub fn container_contact(
         contact_left: level(lo),
         contact_right: level(hi),
         base_width: hi - lo,
+        base_width_local: f64::NAN,
+        contact_local: [f64::NAN; 2],
         height: lm,
     })
 }

@@ -416,17 +416,52 @@ fn water_air_sessile_drop_at_150_holds() {
 }
 
 #[test]
+fn sessile_drop_at_bond_1_takes_the_young_laplace_shape() {
+    // Bond 1 (l_c = R0), 90 deg, density ratio 10, from the half-disc, R0/dx = 10, 6 reference
+    // times: the Young-Laplace shape of the same area (CASES.md first integral; width 2.269 R0,
+    // height 0.883 R0). Under gravity the errors take the local angle and the interface's own
+    // wall points: the circles fitted away from the wall read 74 deg and a base 7-11 % wide
+    // (the validation report's "no" before session 10). Measured: local angles -0.10 / +0.83
+    // deg, width +0.73 %, height -0.80 %, contour area -0.40 % (R0/dx 8: -1.6 / -1.4 deg,
+    // +5.7 %, -2.6 %; 12: -0.76 / -0.90 deg, +1.1 %, -0.90 %).
+    let s = run_sessile(&[
+        ("theta", "90"),
+        ("bond", "1"),
+        ("density_out", "0.1"),
+        ("resolution", "10"),
+        ("end_times", "6"),
+    ]);
+    let e = |k| super::support::error_of(&s, k);
+    assert!(
+        e("contact_angle_left").abs() < 1.0 && e("contact_angle_right").abs() < 1.5,
+        "{} {}",
+        e("contact_angle_left"),
+        e("contact_angle_right")
+    );
+    assert!(e("base_width").abs() < 0.012, "{}", e("base_width"));
+    assert!(e("height").abs() < 0.012, "{}", e("height"));
+    assert!(e("liquid_area").abs() < 0.006, "{}", e("liquid_area"));
+}
+
+#[test]
 fn water_air_drop_of_1_mm_under_gravity() {
     // A 1 mm water drop (R0 of the half-disc of the same area) at 60 deg under gravity, Bond
     // rho g R0^2 / sigma = 0.136 (g = 9.8 m/s^2), from the cap: the height against the exact
     // first integral (CASES.md), 0.784 mm here (2 % below the cap without gravity). The circle
     // fit does not apply to a drop flattened by gravity; the local angle at the contact line
-    // does. Measured: height +0.03 %, width +0.8 %, local angles 58.6 / 59.3 deg (circle fit
-    // 57.9 / 58.1), area -0.14 %.
+    // and the interface's own wall points do (the case's errors use them under gravity).
+    // Measured: height +0.03 %, width -0.16 % (the circles' wall points: +0.8 %), local angles
+    // -1.43 / -0.71 deg (circle fit 57.9 / 58.1 deg), contour area -0.22 %.
     let s = water_air_sessile("60", &[("bond", "0.136")]);
     let e = |k| super::support::error_of(&s, k);
     assert!(e("height").abs() < 0.003, "{}", e("height"));
-    assert!(e("base_width").abs() < 0.012, "{}", e("base_width"));
+    assert!(e("base_width").abs() < 0.005, "{}", e("base_width"));
+    assert!(
+        e("contact_angle_left").abs() < 2.0 && e("contact_angle_right").abs() < 2.0,
+        "{} {}",
+        e("contact_angle_left"),
+        e("contact_angle_right")
+    );
     assert!(e("liquid_area").abs() < 0.003);
     let v = serde_json::to_value(&s).expect("summary");
     for k in ["contact_angle_local_left", "contact_angle_local_right"] {
