@@ -444,6 +444,35 @@ fn sessile_drop_at_bond_1_takes_the_young_laplace_shape() {
 }
 
 #[test]
+fn force_contact_line_under_gravity_at_60_degrees() {
+    // Bond 1, 60 deg, ratio 10, from the half-disc, R0/dx = 10, 6 reference times, with
+    // `scheme.contact_line = "force"` (shifting 0.1, tau 0.01). Measured, seeds 0 / 1 / 2: local
+    // angles -0.99 / -2.26, -0.38 / -0.01, +0.19 / +0.36 deg; width +0.68, -0.87, -0.90 %;
+    // height +0.80, +1.08, +0.94 %; contour area +0.59, +0.55, +0.47 %. The default scheme:
+    // -6.7 / -4.2, +1.7 / +2.9, +9.4 / -4.2 deg, height -3.3, +1.1, +6.1 %. Seed 0 here.
+    let s = run_sessile(&[
+        ("theta", "60"),
+        ("bond", "1"),
+        ("density_out", "0.1"),
+        ("resolution", "10"),
+        ("end_times", "6"),
+        ("scheme.contact_line", "\"force\""),
+        ("scheme.shifting", "0.1"),
+        ("scheme.pressure_stabilisation", "0.01"),
+    ]);
+    let e = |k| super::support::error_of(&s, k);
+    assert!(
+        e("contact_angle_left").abs() < 1.5 && e("contact_angle_right").abs() < 2.8,
+        "{} {}",
+        e("contact_angle_left"),
+        e("contact_angle_right")
+    );
+    assert!(e("base_width").abs() < 0.012, "{}", e("base_width"));
+    assert!(e("height").abs() < 0.012, "{}", e("height"));
+    assert!(e("liquid_area").abs() < 0.008, "{}", e("liquid_area"));
+}
+
+#[test]
 fn water_air_drop_of_1_mm_under_gravity() {
     // A 1 mm water drop (R0 of the half-disc of the same area) at 60 deg under gravity, Bond
     // rho g R0^2 / sigma = 0.136 (g = 9.8 m/s^2), from the cap: the height against the exact
