@@ -422,7 +422,10 @@ fn young_laplace(b: f64, lc2: f64, theta: f64) -> Option<(f64, f64, f64)> {
             -2.0 * y * psi.cos(),
         ]
     };
-    let ds = (b * theta / 4000.0).max(1e-12);
+    // Step: a 4000th of the apex arc b theta, or of 10 l_c for a flat puddle (b >> l_c), whose
+    // edge turns over a capillary length (a step of b theta / 4000 there, 0.3 at Bond 10 and
+    // 60 deg against l_c = 0.32, returned a negative height).
+    let ds = ((b * theta).min(10.0 * lc2.sqrt()) / 4000.0).max(1e-12);
     let mut st = [0.0f64; 4];
     for _ in 0..400_000 {
         if st[2] >= theta {
@@ -689,6 +692,23 @@ mod tests {
             "time": {"end": 1.0}
         }))
         .expect("scene")
+    }
+
+    #[test]
+    fn young_laplace_meets_the_first_integral_up_to_flat_puddles() {
+        // CASES.md: 1 - cos(theta) = H / b + H^2 / (2 l_c^2), from a round cap (b ~ l_c) to a
+        // puddle (b = 1e3 l_c: H -> 2 l_c sin(theta / 2)).
+        for lc2 in [1.0f64, 0.1] {
+            for deg in [30.0f64, 60.0, 120.0, 150.0] {
+                let t = deg.to_radians();
+                for b in [0.3, 1.0, 10.0, 1e3] {
+                    let (x, h, area) = young_laplace(b, lc2, t).expect("a shape");
+                    let res = 1.0 - t.cos() - (h / b + h * h / (2.0 * lc2));
+                    assert!(res.abs() < 1e-5, "lc2 {lc2}, {deg} deg, b {b}: {res}");
+                    assert!(x > 0.0 && h > 0.0 && area > 0.0, "{x} {h} {area}");
+                }
+            }
+        }
     }
 
     #[test]
