@@ -101,3 +101,16 @@ pub fn error_of(s: &Summary, name: &str) -> f64 {
         .and_then(|e| e.get(name))
         .expect("error present")
 }
+
+/// Asserts |errors[name]| < bound for every (name, bound) and names every error that misses
+/// (a summary error is relative, or degrees for angles; the bounds are the tests' own).
+pub fn assert_errors_within(s: &Summary, bounds: &[(&str, f64)]) {
+    let misses: Vec<String> = bounds
+        .iter()
+        .filter_map(|&(name, bound)| {
+            let v = error_of(s, name);
+            (!(v.abs() < bound)).then(|| format!("{name} = {v:+.4e} (bound {bound})"))
+        })
+        .collect();
+    assert!(misses.is_empty(), "outside their bounds: {}", misses.join(", "));
+}

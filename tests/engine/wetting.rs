@@ -125,10 +125,16 @@ fn sessile_drop_90_stays_a_half_disc() {
     // Measured: angles -0.17 / -0.15 deg, height-width -0.09 deg, width +0.15 %, height -0.01 %,
     // area -0.18 %.
     let s = sessile("90");
-    let e = |k| super::support::error_of(&s, k);
-    assert!(e("contact_angle_left").abs() < 0.5 && e("contact_angle_right").abs() < 0.5);
-    assert!(e("base_width").abs() < 0.005 && e("height").abs() < 0.005);
-    assert!(e("liquid_area").abs() < 0.005);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 0.5),
+            ("contact_angle_right", 0.5),
+            ("base_width", 0.005),
+            ("height", 0.005),
+            ("liquid_area", 0.005),
+        ],
+    );
 }
 
 #[test]
@@ -138,20 +144,17 @@ fn sessile_drop_spreads_from_90_to_60() {
     // R0/dx = 10: +1.97 / +1.22 deg, height-width +1.46 deg, width -1.5 %, height +1.4 %,
     // area -0.25 % (another jitter seed: +0.67 / +0.44 deg).
     let s = sessile("60");
-    let e = |k| super::support::error_of(&s, k);
-    assert!(
-        e("contact_angle_left").abs() < 2.3,
-        "{}",
-        e("contact_angle_left")
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 2.3),
+            ("contact_angle_right", 2.3),
+            ("contact_angle_height_width", 1.8),
+            ("base_width", 0.02),
+            ("height", 0.02),
+            ("liquid_area", 0.005),
+        ],
     );
-    assert!(
-        e("contact_angle_right").abs() < 2.3,
-        "{}",
-        e("contact_angle_right")
-    );
-    assert!(e("contact_angle_height_width").abs() < 1.8);
-    assert!(e("base_width").abs() < 0.02 && e("height").abs() < 0.02);
-    assert!(e("liquid_area").abs() < 0.005);
     // The summary groups the circle-fit angles.
     let v = serde_json::to_value(&s).unwrap();
     let l = v["final"]["contact_angle_deg"]["left"].as_f64().unwrap();
@@ -165,20 +168,17 @@ fn sessile_drop_dewets_from_90_to_120() {
     // +4.2 %, height -1.6 %, area -0.05 %. From a 120 deg start the cap stays within
     // 0.3 deg. This asserts today's figures.
     let s = sessile("120");
-    let e = |k| super::support::error_of(&s, k);
-    assert!(
-        e("contact_angle_left").abs() < 6.0,
-        "{}",
-        e("contact_angle_left")
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 6.0),
+            ("contact_angle_right", 6.0),
+            ("contact_angle_height_width", 4.5),
+            ("base_width", 0.06),
+            ("height", 0.03),
+            ("liquid_area", 0.005),
+        ],
     );
-    assert!(
-        e("contact_angle_right").abs() < 6.0,
-        "{}",
-        e("contact_angle_right")
-    );
-    assert!(e("contact_angle_height_width").abs() < 4.5);
-    assert!(e("base_width").abs() < 0.06 && e("height").abs() < 0.03);
-    assert!(e("liquid_area").abs() < 0.005);
 }
 
 #[test]
@@ -192,10 +192,15 @@ fn container_meniscus_at_60_degrees() {
         &[("theta", "60"), ("resolution", "20"), ("end_times", "6")],
     ));
     assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
-    let e = |k| super::support::error_of(&s, k);
     eprintln!("container 60: {:?}", s.errors.as_ref().map(|e| &e.values));
-    assert!(e("meniscus_depth").abs() < 0.005, "{}", e("meniscus_depth"));
-    assert!(e("contact_angle_left").abs() < 1.5 && e("contact_angle_right").abs() < 1.5);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("meniscus_depth", 0.005),
+            ("contact_angle_left", 1.5),
+            ("contact_angle_right", 1.5),
+        ],
+    );
 }
 
 #[test]
@@ -213,10 +218,16 @@ fn sessile_caps_at_30_and_150_hold_their_angle() {
             ("resolution", "14"),
             ("end_times", "4"),
         ]);
-        let e = |k| super::support::error_of(&s, k);
-        assert!(e("contact_angle_left").abs() < 1.0 && e("contact_angle_right").abs() < 1.0);
-        assert!(e("base_width").abs() < 0.025 && e("height").abs() < 0.01);
-        assert!(e("liquid_area").abs() < 0.01, "{}", e("liquid_area"));
+        super::support::assert_errors_within(
+            &s,
+            &[
+                ("contact_angle_left", 1.0),
+                ("contact_angle_right", 1.0),
+                ("base_width", 0.025),
+                ("height", 0.01),
+                ("liquid_area", 0.01),
+            ],
+        );
     }
 }
 
@@ -346,16 +357,18 @@ fn force_contact_line_holds_on_a_side_wall_and_the_ceiling() {
             ("scheme.shifting", "0.1"),
             ("scheme.pressure_stabilisation", "0.01"),
         ]);
-        let e = |k| super::support::error_of(&s, k);
         eprintln!(
             "force, side {side}: {:?}",
             s.errors.as_ref().map(|e| &e.values)
         );
-        assert!(
-            e("contact_angle_left").abs() < 1.0 && e("contact_angle_right").abs() < 1.0,
-            "side {side}"
+        super::support::assert_errors_within(
+            &s,
+            &[
+                ("contact_angle_left", 1.0),
+                ("contact_angle_right", 1.0),
+                ("liquid_area", 0.006),
+            ],
         );
-        assert!(e("liquid_area").abs() < 0.006, "side {side}");
     }
 }
 
@@ -387,20 +400,27 @@ fn water_air_sessile_drops_at_30_and_90_hold() {
     // 30: -0.016 / -0.014 deg, width 1e-4, height -3e-4, area -0.07 %, max|v| 1.5e-4 m/s;
     // 90: +1.10 / +0.25 deg, width -0.8 %, height +0.4 %, area -0.18 %, max|v| 0.019 m/s.
     let s = water_air_sessile("30", &[]);
-    let e = |k| super::support::error_of(&s, k);
-    assert!(e("contact_angle_left").abs() < 0.1 && e("contact_angle_right").abs() < 0.1);
-    assert!(e("base_width").abs() < 0.002 && e("height").abs() < 0.002);
-    assert!(e("liquid_area").abs() < 0.002);
-    let s = water_air_sessile("90", &[]);
-    let e = |k| super::support::error_of(&s, k);
-    assert!(
-        e("contact_angle_left").abs() < 1.5 && e("contact_angle_right").abs() < 1.5,
-        "{} {}",
-        e("contact_angle_left"),
-        e("contact_angle_right")
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 0.1),
+            ("contact_angle_right", 0.1),
+            ("base_width", 0.002),
+            ("height", 0.002),
+            ("liquid_area", 0.002),
+        ],
     );
-    assert!(e("base_width").abs() < 0.012 && e("height").abs() < 0.007);
-    assert!(e("liquid_area").abs() < 0.003);
+    let s = water_air_sessile("90", &[]);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 1.5),
+            ("contact_angle_right", 1.5),
+            ("base_width", 0.012),
+            ("height", 0.007),
+            ("liquid_area", 0.003),
+        ],
+    );
 }
 
 #[test]
@@ -409,10 +429,16 @@ fn water_air_sessile_drop_at_150_holds() {
     // equal densities), 4 capillary times. Measured: +0.35 / +0.35 deg, width -0.95 %,
     // height +0.01 %, area -0.16 %.
     let s = water_air_sessile("150", &[("resolution", "14"), ("end_times", "4")]);
-    let e = |k| super::support::error_of(&s, k);
-    assert!(e("contact_angle_left").abs() < 0.7 && e("contact_angle_right").abs() < 0.7);
-    assert!(e("base_width").abs() < 0.015 && e("height").abs() < 0.005);
-    assert!(e("liquid_area").abs() < 0.003);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 0.7),
+            ("contact_angle_right", 0.7),
+            ("base_width", 0.015),
+            ("height", 0.005),
+            ("liquid_area", 0.003),
+        ],
+    );
 }
 
 #[test]
@@ -431,16 +457,16 @@ fn sessile_drop_at_bond_1_takes_the_young_laplace_shape() {
         ("resolution", "10"),
         ("end_times", "6"),
     ]);
-    let e = |k| super::support::error_of(&s, k);
-    assert!(
-        e("contact_angle_left").abs() < 1.0 && e("contact_angle_right").abs() < 1.5,
-        "{} {}",
-        e("contact_angle_left"),
-        e("contact_angle_right")
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 1.0),
+            ("contact_angle_right", 1.5),
+            ("base_width", 0.012),
+            ("height", 0.012),
+            ("liquid_area", 0.006),
+        ],
     );
-    assert!(e("base_width").abs() < 0.012, "{}", e("base_width"));
-    assert!(e("height").abs() < 0.012, "{}", e("height"));
-    assert!(e("liquid_area").abs() < 0.006, "{}", e("liquid_area"));
 }
 
 #[test]
@@ -460,16 +486,16 @@ fn force_contact_line_under_gravity_at_60_degrees() {
         ("scheme.shifting", "0.1"),
         ("scheme.pressure_stabilisation", "0.01"),
     ]);
-    let e = |k| super::support::error_of(&s, k);
-    assert!(
-        e("contact_angle_left").abs() < 1.5 && e("contact_angle_right").abs() < 2.8,
-        "{} {}",
-        e("contact_angle_left"),
-        e("contact_angle_right")
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 1.5),
+            ("contact_angle_right", 2.8),
+            ("base_width", 0.012),
+            ("height", 0.012),
+            ("liquid_area", 0.008),
+        ],
     );
-    assert!(e("base_width").abs() < 0.012, "{}", e("base_width"));
-    assert!(e("height").abs() < 0.012, "{}", e("height"));
-    assert!(e("liquid_area").abs() < 0.008, "{}", e("liquid_area"));
 }
 
 #[test]
@@ -482,16 +508,16 @@ fn water_air_drop_of_1_mm_under_gravity() {
     // Measured: height +0.03 %, width -0.16 % (the circles' wall points: +0.8 %), local angles
     // -1.43 / -0.71 deg (circle fit 57.9 / 58.1 deg), contour area -0.22 %.
     let s = water_air_sessile("60", &[("bond", "0.136")]);
-    let e = |k| super::support::error_of(&s, k);
-    assert!(e("height").abs() < 0.003, "{}", e("height"));
-    assert!(e("base_width").abs() < 0.005, "{}", e("base_width"));
-    assert!(
-        e("contact_angle_left").abs() < 2.0 && e("contact_angle_right").abs() < 2.0,
-        "{} {}",
-        e("contact_angle_left"),
-        e("contact_angle_right")
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("height", 0.003),
+            ("base_width", 0.005),
+            ("contact_angle_left", 2.0),
+            ("contact_angle_right", 2.0),
+            ("liquid_area", 0.003),
+        ],
     );
-    assert!(e("liquid_area").abs() < 0.003);
     let v = serde_json::to_value(&s).expect("summary");
     for k in ["contact_angle_local_left", "contact_angle_local_right"] {
         let a = v["final"][k].as_f64().expect(k);
