@@ -7,6 +7,8 @@ use crate::engine::diagnostics::{CaseValues, Record};
 use crate::engine::particles::phase_at;
 use crate::engine::Simulation;
 
+pub mod normal_modes;
+
 /// Start-up of plane Poiseuille flow between walls at y = 0 and y = W driven by a body force f
 /// per unit mass, from rest:
 ///     u(y, t) = f y (W - y) / (2 nu) - sum_{n odd} 4 f W^2 / (nu pi^3 n^3) sin(n pi y / W) exp(-n^2 pi^2 nu t / W^2).
@@ -260,7 +262,59 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     cv.measured.push("period", period);
     cv.analytic.push("period", period_exact);
     cv.errors.push("period", period / period_exact - 1.0);
+    // The scene's own exact period: the viscous two-fluid mode, times the inertia the walls of a
+    // closed square box centred on the drop add (normal_modes; each a small correction of the
+    // other's, combined as a product). Where neither applies the inviscid period stands.
+    let idx = reg.and_then(|reg| scene.phase_index(&reg.phase));
+    let mu_i = idx.map_or(f64::NAN, |k| scene.phases[k].viscosity);
+    let mu_o = scene.phases[0].viscosity;
+    let drop = normal_modes::TwoFluidDrop {
+        radius,
+        sigma,
+        rho_in: rho_i,
+        rho_out: rho_o,
+        mu_in: mu_i,
+        mu_out: mu_o,
+    };
+    let viscous = normal_modes::viscous_mode(&drop, 2);
+    if let Some(m) = viscous {
+        cv.analytic.push("period_viscous", m.period);
+        cv.analytic.push("damping_rate", m.damping_rate);
+    }
+    let confined = centred_square_box(&scene, reg)
+        .and_then(|l| normal_modes::box_inertia_factor(radius, l, rho_i, rho_o));
+    if viscous.is_some() || confined.is_some() {
+        let t = viscous.map_or(period_exact, |m| m.period) * confined.unwrap_or(1.0);
+        cv.analytic.push("period_viscous_box", t);
+        cv.errors.push("period_viscous_box", period / t - 1.0);
+    }
     cv
+}
+
+/// Half-width of the domain when it is a square closed by walls on all four sides with the
+/// region's centre at its centre (to 1e-6 of the width); None otherwise.
+fn centred_square_box(
+    scene: &crate::scene::Scene,
+    reg: Option<&crate::scene::Region>,
+) -> Option<f64> {
+    let b = &scene.boundaries;
+    let walls = [&b.x_min, &b.x_max, &b.y_min, &b.y_max]
+        .iter()
+        .all(|s| matches!(s, crate::scene::Boundary::Wall { .. }));
+    let centre = match reg.map(|r| &r.shape) {
+        Some(crate::scene::Shape::Circle { center, .. })
+        | Some(crate::scene::Shape::Ellipse { center, .. }) => center.as_slice(),
+        _ => return None,
+    };
+    let (lo, hi) = (scene.domain.min.as_slice(), scene.domain.max.as_slice());
+    if centre.len() < 2 || lo.len() < 2 || hi.len() < 2 {
+        return None;
+    }
+    let (wx, wy) = (hi[0] - lo[0], hi[1] - lo[1]);
+    let tol = 1e-6 * wx.max(wy);
+    let centred = (centre[0] - 0.5 * (lo[0] + hi[0])).abs() < tol
+        && (centre[1] - 0.5 * (lo[1] + hi[1])).abs() < tol;
+    (walls && centred && (wx - wy).abs() < tol).then_some(0.5 * wx)
 }
 
 /// Period of a signal oscillating about zero from its quarter-period events: zero crossings

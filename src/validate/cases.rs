@@ -80,7 +80,15 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             ]),
             resolution_name: "R/dx".into(),
             resolutions: plan.oscillating,
-            metrics: vec![metric("period", Unit::Relative, 0.02, "#3: period within 2 % (goal 0.5 %)")],
+            metrics: vec![
+                metric("period", Unit::Relative, 0.02, "#3: period within 2 % (goal 0.5 %)"),
+                metric(
+                    "period_viscous_box",
+                    Unit::Relative,
+                    0.02,
+                    "#3: within 2 % of the scene's exact period (viscous mode x the box's inertia)",
+                ),
+            ],
             record_angles: false,
         },
         CaseSpec {

@@ -109,8 +109,16 @@ pub fn assert_errors_within(s: &Summary, bounds: &[(&str, f64)]) {
         .iter()
         .filter_map(|&(name, bound)| {
             let v = error_of(s, name);
-            (!(v.abs() < bound)).then(|| format!("{name} = {v:+.4e} (bound {bound})"))
+            if v.abs() < bound {
+                None
+            } else {
+                Some(format!("{name} = {v:+.4e} (bound {bound})"))
+            }
         })
         .collect();
-    assert!(misses.is_empty(), "outside their bounds: {}", misses.join(", "));
+    assert!(
+        misses.is_empty(),
+        "outside their bounds: {}",
+        misses.join(", ")
+    );
 }

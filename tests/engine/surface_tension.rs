@@ -170,7 +170,8 @@ fn period_from_quarter_period_events_ignores_wiggles() {
 
 #[test]
 fn oscillating_drop_period_at_density_ratios_1_and_100() {
-    // Target: within 2 % of the exact (inviscid) 2D period, at density ratios 1 and 100. The
+    // Target: within 2 % of the exact 2D period, at density ratios 1 and 100 (the inviscid
+    // formula of CASES.md, and the scene's own: the viscous mode in the 5 R box). The
     // preset uses the incremental viscous form (the filtered default damps resolved motion: TGV at
     // nu = 2e-3 decays 58x too fast over 260 steps) with particle shifting 0.1 (without it the
     // drop blew up at R/dx = 12 and at ratio 100), and phi relaxed towards a distance every step
@@ -199,6 +200,19 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
         ));
         assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
         let t = error_of(&s, "period");
+        // The scene's own exact period (cases::normal_modes): the viscous two-fluid mode times
+        // the inertia the 5 R box adds, against the inviscid unbounded one: +3.39 % at ratio 1
+        // (viscous +2.61 %, box +0.76 %), +0.11 % at ratio 100.
+        let a = s.analytic.as_ref().expect("analytic");
+        let exact = a.get("period_viscous_box").expect("scene's exact period");
+        let shift = exact / a.get("period").expect("period") - 1.0;
+        let want = if rho_out == "1" { 0.0339 } else { 0.0011 };
+        assert!((shift - want).abs() < 2e-4, "exact period shift {shift}");
+        let tv = error_of(&s, "period_viscous_box");
+        assert!(
+            ((1.0 + t) / (1.0 + shift) - 1.0 - tv).abs() < 1e-12,
+            "{t} {shift} {tv}"
+        );
         // Kinetic-energy peaks of the first and the second half period (equal in the inviscid
         // problem; viscous decay over half a period is below 1 % here).
         let ke: Vec<f64> = rec
@@ -209,24 +223,29 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
         let peak = |k: &[f64]| k.iter().copied().fold(f64::NEG_INFINITY, f64::max);
         let ratio = peak(&ke[half..]) / peak(&ke[..half]);
         eprintln!(
-            "oscillating drop, outer density {rho_out}, R/dx {res}: period error {t:+.3e}, \
-             energy-peak ratio {ratio:.3}"
+            "oscillating drop, outer density {rho_out}, R/dx {res}: period error {t:+.3e} \
+             (against the scene's exact period {tv:+.3e}), energy-peak ratio {ratio:.3}"
         );
         assert!(t.is_finite(), "period error {t}");
         assert!(
             (0.9..1.05).contains(&ratio),
             "energy-peak ratio {ratio} (R/dx {res}, outer density {rho_out})"
         );
-        t
+        (t, tv)
     };
-    let (e8, e10) = (run("1", "8"), run("1", "10"));
+    let ((e8, _), (e10, v10)) = (run("1", "8"), run("1", "10"));
     assert!(e10.abs() < 0.12, "ratio 1, R/dx 10: period error {e10}");
+    // Against the scene's exact period: +7.80 % (the 2 % target NOT met).
+    assert!(
+        v10.abs() < 0.08,
+        "ratio 1, R/dx 10: {v10} from the viscous period in the box"
+    );
     let order = (e8 / e10).ln() / (10.0f64 / 8.0).ln();
     assert!(
         order > 1.0,
         "period error order {order} (R/dx 8: {e8}, 10: {e10})"
     );
-    let e100 = run("0.01", "10");
+    let (e100, _) = run("0.01", "10");
     assert!(e100.abs() < 0.05, "ratio 100, R/dx 10: period error {e100}");
 }
 
