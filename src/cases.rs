@@ -264,7 +264,7 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     cv.errors.push("period", period / period_exact - 1.0);
     // The scene's own exact period: the viscous two-fluid mode, times the inertia the walls of a
     // closed square box centred on the drop add (normal_modes; each a small correction of the
-    // other's, combined as a product). Where neither applies the inviscid period stands.
+    // other's, combined as a product).
     let idx = reg.and_then(|reg| scene.phase_index(&reg.phase));
     let mu_i = idx.map_or(f64::NAN, |k| scene.phases[k].viscosity);
     let mu_o = scene.phases[0].viscosity;
@@ -276,15 +276,20 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         mu_in: mu_i,
         mu_out: mu_o,
     };
-    let viscous = normal_modes::viscous_mode(&drop, 2);
-    if let Some(m) = viscous {
-        cv.analytic.push("period_viscous", m.period);
-        cv.analytic.push("damping_rate", m.damping_rate);
-    }
+    // An overdamped mode has no period: then neither is reported.
+    let viscous = match normal_modes::viscous_mode(&drop, 2) {
+        normal_modes::ViscousMode::Oscillating(m) => {
+            cv.analytic.push("period_viscous", m.period);
+            cv.analytic.push("damping_rate", m.damping_rate);
+            Some(m.period)
+        }
+        normal_modes::ViscousMode::InviscidLimit => Some(period_exact),
+        normal_modes::ViscousMode::NotFound => None,
+    };
     let confined = centred_square_box(&scene, reg)
         .and_then(|l| normal_modes::box_inertia_factor(radius, l, rho_i, rho_o));
-    if viscous.is_some() || confined.is_some() {
-        let t = viscous.map_or(period_exact, |m| m.period) * confined.unwrap_or(1.0);
+    if let Some(tv) = viscous {
+        let t = tv * confined.unwrap_or(1.0);
         cv.analytic.push("period_viscous_box", t);
         cv.errors.push("period_viscous_box", period / t - 1.0);
     }

@@ -175,34 +175,47 @@ impl TwoFluidDrop {
     }
 }
 
-/// The mode-n normal mode of `drop` with both fluids viscous, or None where it is not found
-/// (no viscosity, an overdamped mode, or a viscous layer under 1e-3 R: then the correction to
-/// the inviscid period is below about 0.1 % and the inviscid formula is the answer).
-pub fn viscous_mode(drop: &TwoFluidDrop, n: u32) -> Option<Mode> {
+/// What [`viscous_mode`] found.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ViscousMode {
+    /// An oscillating root.
+    Oscillating(Mode),
+    /// No viscosity, or a viscous layer under 1e-3 R: the correction to the inviscid period is
+    /// below about 0.1 % and the inviscid formula is the answer.
+    InviscidLimit,
+    /// No oscillating root near the inviscid one: an overdamped mode (or no convergence).
+    NotFound,
+}
+
+/// The mode-n normal mode of `drop` with both fluids viscous: a secant iteration on the
+/// determinant in the complex s plane from the inviscid root.
+pub fn viscous_mode(drop: &TwoFluidDrop, n: u32) -> ViscousMode {
     let w0 = drop.omega_inviscid(n);
-    if !(w0.is_finite() && w0 > 0.0 && drop.mu_in > 0.0 && drop.mu_out > 0.0) {
-        return None;
+    if !(w0.is_finite() && w0 > 0.0) {
+        return ViscousMode::NotFound;
+    }
+    if !(drop.mu_in > 0.0 && drop.mu_out > 0.0) {
+        return ViscousMode::InviscidLimit;
     }
     // Layer thickness sqrt(2 nu / omega) against R on the thinner side.
     let nu_min = (drop.mu_in / drop.rho_in).min(drop.mu_out / drop.rho_out);
     if (2.0 * nu_min / w0).sqrt() < 1e-3 * drop.radius {
-        return None;
+        return ViscousMode::InviscidLimit;
     }
-    // Secant iteration in the complex plane from the inviscid root, slightly damped.
     let mut s0 = C::new(-0.01 * w0, w0);
     let mut s1 = C::new(-0.02 * w0, 0.99 * w0);
     let (mut f0, mut f1) = (drop.determinant(n, s0), drop.determinant(n, s1));
     for _ in 0..100 {
         let den = f1 - f0;
         if den.norm() == 0.0 || !den.norm().is_finite() {
-            return None;
+            return ViscousMode::NotFound;
         }
         let s2 = s1 - f1 * (s1 - s0) / den;
         if !(s2.re.is_finite() && s2.im.is_finite()) || s2.im <= 0.0 || s2.re >= 0.0 {
-            return None;
+            return ViscousMode::NotFound;
         }
         if (s2 - s1).norm() < 1e-13 * w0 {
-            return Some(Mode {
+            return ViscousMode::Oscillating(Mode {
                 period: 2.0 * PI / s2.im,
                 damping_rate: -s2.re,
             });
@@ -211,7 +224,7 @@ pub fn viscous_mode(drop: &TwoFluidDrop, n: u32) -> Option<Mode> {
         s1 = s2;
         f1 = drop.determinant(n, s1);
     }
-    None
+    ViscousMode::NotFound
 }
 
 /// The inviscid mode-2 period in a closed square box of half-width `half_width` centred on the
@@ -295,17 +308,27 @@ mod tests {
         // argument, numerical derivatives, findroot; this session, 20 digits):
         // nu 1e-3, ratio 1: omega 18.87288 (inviscid 19.36492), gamma 0.5170;
         // ratio 100: omega 27.22501 (inviscid 27.25022), gamma 0.1182.
-        let m = viscous_mode(&drop(1.0, 1e-3), 2).expect("mode");
+        let mode = |d: TwoFluidDrop| match viscous_mode(&d, 2) {
+            ViscousMode::Oscillating(m) => m,
+            other => panic!("{other:?}"),
+        };
+        let m = mode(drop(1.0, 1e-3));
         assert!((2.0 * PI / m.period - 18.87288).abs() < 1e-4, "{m:?}");
         assert!((m.damping_rate - 0.5170).abs() < 1e-4, "{m:?}");
-        let m = viscous_mode(&drop(0.01, 1e-3), 2).expect("mode");
+        let m = mode(drop(0.01, 1e-3));
         assert!((2.0 * PI / m.period - 27.22501).abs() < 1e-4, "{m:?}");
         assert!((m.damping_rate - 0.1182).abs() < 1e-4, "{m:?}");
         // The correction falls as sqrt(nu): a tenth of nu, about a third of the shift.
         let w0 = drop(1.0, 1e-5).omega_inviscid(2);
-        let m = viscous_mode(&drop(1.0, 1e-5), 2).expect("mode");
+        let m = mode(drop(1.0, 1e-5));
         let shift = 1.0 - 2.0 * PI / m.period / w0;
         assert!(shift > 0.0 && shift < 0.004, "{shift}");
+        // Oh = 1 (nu = 0.447): no oscillating root; no viscosity: the inviscid limit.
+        assert_eq!(
+            viscous_mode(&drop(1.0, 0.4472136), 2),
+            ViscousMode::NotFound
+        );
+        assert_eq!(viscous_mode(&drop(1.0, 0.0), 2), ViscousMode::InviscidLimit);
     }
 
     #[test]

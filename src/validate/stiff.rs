@@ -173,7 +173,7 @@ pub fn stiff_cases() -> Vec<StiffCase> {
             factor: "Ohnesorge number mu / sqrt(rho sigma R)".into(),
             value: oh,
             value2: None,
-            title: format!("Oscillating drop, Oh = {oh}, R/dx = 8, 5 % mode-2 start, 1.1 inviscid periods (the exact period is inviscid)"),
+            title: format!("Oscillating drop, Oh = {oh}, R/dx = 8, 5 % mode-2 start, 1.1 inviscid periods (errors against the inviscid period and the viscous mode in the box)"),
             preset: "oscillating-drop".into(),
             params: params(&[
                 ("resolution", num(8.0)),
@@ -182,7 +182,7 @@ pub fn stiff_cases() -> Vec<StiffCase> {
                 ("periods", num(1.1)),
                 ("kinematic_viscosity", num(nu)),
             ]),
-            error_keys: keys(&["period"]),
+            error_keys: keys(&["period", "period_viscous_box"]),
         });
     }
     // 4. Bond number: sessile drop at 90 deg, density ratio 10, gravity towards the wall.
