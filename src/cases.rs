@@ -324,7 +324,12 @@ fn centred_square_box(
 
 /// Period of a signal oscillating about zero from its quarter-period events: zero crossings
 /// (linear interpolation) and one extremum per half cycle (the largest |value| between two
-/// crossings, refined by a parabola; not the first or the last sample), T = 4 x mean spacing.
+/// crossings, refined by a parabola; not the first or the last sample). Crossings and extrema
+/// are each spaced by T / 2, also in a damped signal e^{-gamma t} cos(omega t + c), whose extrema
+/// come atan(gamma / omega) / omega before the midpoints of the crossings: so
+/// T = 2 (sum of the spans of crossings and of extrema) / (number of intervals), each kind on
+/// its own, and only with fewer than two of either kind T = 4 x the mean spacing of all events
+/// (then biased by that shift: -17 % at gamma / omega = 0.3).
 /// An event counts only where the signal is oscillating: the half cycles on both sides of a
 /// crossing, and the half cycle of an extremum, reach a tenth of the starting |value| (so the
 /// wiggles of an overdamped or decayed signal are no period). NaN with fewer than 2 events.
@@ -351,15 +356,16 @@ pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
                 .fold((s, f64::NEG_INFINITY), |m, x| if x.1 > m.1 { x } else { m })
         })
         .collect();
-    let mut ext = Vec::new();
+    let mut crossings = Vec::new();
     for c in 1..starts.len() {
         if peak[c - 1].1 < floor || peak[c].1 < floor {
             continue;
         }
         let k = starts[c];
         let (a, b) = (h[k - 1], h[k]);
-        ext.push(a[0] + (b[0] - a[0]) * a[1] / (a[1] - b[1]));
+        crossings.push(a[0] + (b[0] - a[0]) * a[1] / (a[1] - b[1]));
     }
+    let mut ext = Vec::new();
     for &(k, m) in &peak {
         if k == 0 || k + 1 >= h.len() || m < floor {
             continue;
@@ -374,11 +380,23 @@ pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
         let tv = if aa != 0.0 { -bb / (2.0 * aa) } else { t1 };
         ext.push(tv.clamp(t0, t2));
     }
-    if ext.len() < 2 {
+    ext.sort_by(|a, b| a.total_cmp(b));
+    let (mut span, mut intervals) = (0.0, 0usize);
+    for ev in [&crossings, &ext] {
+        if ev.len() >= 2 {
+            span += ev[ev.len() - 1] - ev[0];
+            intervals += ev.len() - 1;
+        }
+    }
+    if intervals > 0 {
+        return 2.0 * span / intervals as f64;
+    }
+    let mut all: Vec<f64> = crossings.into_iter().chain(ext).collect();
+    if all.len() < 2 {
         return f64::NAN;
     }
-    ext.sort_by(|a, b| a.total_cmp(b));
-    4.0 * (ext[ext.len() - 1] - ext[0]) / (ext.len() - 1) as f64
+    all.sort_by(|a, b| a.total_cmp(b));
+    4.0 * (all[all.len() - 1] - all[0]) / (all.len() - 1) as f64
 }
 
 /// Rayleigh-Taylor: the interface mode amplitude a(t) (least-squares cosine fit of the phi = 0

@@ -79,7 +79,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
                 ("kinematic_viscosity", json!(0.001)),
             ]),
             resolution_name: "R/dx".into(),
-            resolutions: plan.oscillating,
+            resolutions: plan.oscillating.clone(),
             metrics: vec![
                 metric("period", Unit::Relative, 0.02, "#3: period within 2 % (goal 0.5 %)"),
                 metric(
@@ -89,6 +89,26 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
                     "#3: within 2 % of the scene's exact period (viscous mode x the box's inertia)",
                 ),
             ],
+            record_angles: false,
+        },
+        CaseSpec {
+            id: "oscillating-drop-viscous".into(),
+            title: "Oscillating drop, mode 2, 5 % amplitude, nu = 0.05 (the Morris start's, Oh = 0.11), 2 periods: the viscous two-fluid normal mode in the 5 R box".into(),
+            preset: "oscillating-drop".into(),
+            params: params(&[
+                ("v0", json!(0)),
+                ("amplitude", json!(0.05)),
+                ("periods", json!(2.0)),
+                ("kinematic_viscosity", json!(0.05)),
+            ]),
+            resolution_name: "R/dx".into(),
+            resolutions: plan.oscillating.clone(),
+            metrics: vec![metric(
+                "period_viscous_box",
+                Unit::Relative,
+                0.02,
+                "#3: period within 2 % (goal 0.5 %) of the exact viscous mode",
+            )],
             record_angles: false,
         },
         CaseSpec {

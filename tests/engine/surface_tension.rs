@@ -155,6 +155,21 @@ fn period_from_quarter_period_events_ignores_wiggles() {
         (p / t_exact - 1.0).abs() < 2e-3,
         "period {p}, exact {t_exact}"
     );
+    // A strongly damped cosine (gamma / omega = 0.3, the Morris start's nu = 0.05 gives 0.32),
+    // 2 periods: its extrema come 0.046 T early, the crossings do not; the mean spacing of
+    // all events read 0.94 T, each kind on its own reads T.
+    let g = 0.3 * w;
+    let damped: Vec<[f64; 2]> = (0..81)
+        .map(|k| {
+            let t = k as f64 * t_exact / 40.0;
+            [t, 0.05 * (-g * t).exp() * (w * t).cos()]
+        })
+        .collect();
+    let p = period_from_extrema(&damped);
+    assert!(
+        (p / t_exact - 1.0).abs() < 2e-3,
+        "damped: period {p}, exact {t_exact}"
+    );
     // An overdamped (creeping) decay with sample-scale wiggles has no period.
     let creep: Vec<[f64; 2]> = (0..45)
         .map(|k| {
@@ -247,6 +262,34 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
     );
     let (e100, _) = run("0.01", "10");
     assert!(e100.abs() < 0.05, "ratio 100, R/dx 10: period error {e100}");
+}
+
+#[test]
+fn oscillating_drop_with_a_resolved_viscous_layer_takes_the_viscous_period() {
+    // The Morris start's viscosity, nu = 0.05 (Oh = 0.11), 5 % shape start, 2 periods, R/dx 8:
+    // the layer sqrt(2 nu / omega) is 3.2 dx thick, resolved, and the period is the viscous
+    // two-fluid mode's in the 5 R box (cases::normal_modes: 0.4063 s, 25 % over the inviscid
+    // 0.3245 s; amplitude damping 4.90 1/s). Measured: +1.24 % (R/dx 10 / 12: +2.36 / +1.74 %;
+    // ratio 100 at R/dx 10: +3.1 %); against nu = 1e-3, whose layer is under a spacing: +7.8 %
+    // at R/dx 10. Before the period counted crossings and extrema apart, the damped extrema's
+    // shift read -5.0 % here.
+    let (s, _, _) = run_scene(&preset(
+        "oscillating-drop",
+        &[
+            ("v0", "0"),
+            ("amplitude", "0.05"),
+            ("periods", "2"),
+            ("kinematic_viscosity", "0.05"),
+            ("resolution", "8"),
+        ],
+    ));
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    let a = s.analytic.as_ref().expect("analytic");
+    let exact = a.get("period_viscous_box").expect("exact period");
+    assert!((exact - 0.40626).abs() < 1e-4, "exact period {exact}");
+    let e = error_of(&s, "period_viscous_box");
+    eprintln!("oscillating drop, nu 0.05, R/dx 8: {e:+.3e} from the viscous period");
+    assert!(e.abs() < 0.015, "period error {e} against the viscous mode");
 }
 
 #[test]
