@@ -265,6 +265,32 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     // The scene's own exact period: the viscous two-fluid mode, times the inertia the walls of a
     // closed square box centred on the drop add (normal_modes; each a small correction of the
     // other's, combined as a product).
+    let constants = sim
+        .case_constants
+        .get_or_insert_with(|| oscillating_constants(&scene, reg, radius, rho_i, rho_o, sigma));
+    for &(k, v) in constants.iter() {
+        cv.analytic.push(k, v);
+        if k == "period_viscous_box" {
+            cv.errors.push(k, period / v - 1.0);
+        }
+    }
+    cv
+}
+
+/// The oscillating drop's exact values that depend on the scene alone: `period_viscous` and
+/// `damping_rate` of the viscous two-fluid mode, and `period_viscous_box` = that period (the
+/// inviscid one in the inviscid limit) times the inertia the walls of a closed square box
+/// centred on the drop add (normal_modes; each a small correction of the other's, combined as
+/// a product). An overdamped mode has no period: then none is reported.
+fn oscillating_constants(
+    scene: &crate::scene::Scene,
+    reg: Option<&crate::scene::Region>,
+    radius: f64,
+    rho_i: f64,
+    rho_o: f64,
+    sigma: f64,
+) -> Vec<(&'static str, f64)> {
+    let mut out = Vec::new();
     let idx = reg.and_then(|reg| scene.phase_index(&reg.phase));
     let mu_i = idx.map_or(f64::NAN, |k| scene.phases[k].viscosity);
     let mu_o = scene.phases[0].viscosity;
@@ -276,24 +302,22 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         mu_in: mu_i,
         mu_out: mu_o,
     };
-    // An overdamped mode has no period: then neither is reported.
+    let period_inviscid = 2.0 * PI / (6.0 * sigma / (radius.powi(3) * (rho_i + rho_o))).sqrt();
     let viscous = match normal_modes::viscous_mode(&drop, 2) {
         normal_modes::ViscousMode::Oscillating(m) => {
-            cv.analytic.push("period_viscous", m.period);
-            cv.analytic.push("damping_rate", m.damping_rate);
+            out.push(("period_viscous", m.period));
+            out.push(("damping_rate", m.damping_rate));
             Some(m.period)
         }
-        normal_modes::ViscousMode::InviscidLimit => Some(period_exact),
+        normal_modes::ViscousMode::InviscidLimit => Some(period_inviscid),
         normal_modes::ViscousMode::NotFound => None,
     };
-    let confined = centred_square_box(&scene, reg)
+    let confined = centred_square_box(scene, reg)
         .and_then(|l| normal_modes::box_inertia_factor(radius, l, rho_i, rho_o));
     if let Some(tv) = viscous {
-        let t = tv * confined.unwrap_or(1.0);
-        cv.analytic.push("period_viscous_box", t);
-        cv.errors.push("period_viscous_box", period / t - 1.0);
+        out.push(("period_viscous_box", tv * confined.unwrap_or(1.0)));
     }
-    cv
+    out
 }
 
 /// Half-width of the domain when it is a square closed by walls on all four sides with the

@@ -119,6 +119,10 @@ pub struct Simulation {
     pub next_output: u64,
     /// A validation case's time series (e.g. the Taylor-Green amplitude), kept for fits.
     pub history: Vec<[f64; 2]>,
+    /// A validation case's exact values that depend on the scene alone (e.g. the oscillating
+    /// drop's viscous normal mode, a root search of ~15 ms), computed at the first record and
+    /// reused; derived, so not checkpointed.
+    pub case_constants: Option<Vec<(&'static str, f64)>>,
     /// Buffers of particle shifting, reused across steps.
     shift_scratch: super::management::ShiftScratch,
     phase_rho: Vec<f64>,
@@ -241,6 +245,7 @@ impl Simulation {
             totals: Totals::default(),
             next_output: 0,
             history: Vec::new(),
+            case_constants: None,
             shift_scratch: Default::default(),
             phase_rho,
             phase_mu,

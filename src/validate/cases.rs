@@ -26,6 +26,36 @@ fn params(p: &[(&str, Value)]) -> BTreeMap<String, Value> {
 /// The sessile-drop contact angles of the sweep (deg).
 pub const SESSILE_ANGLES: [f64; 5] = [30.0, 60.0, 90.0, 120.0, 150.0];
 
+/// The sessile drop's metrics (#4): the worse side's angle, the cap's width and height, area.
+fn sessile_metrics() -> Vec<MetricSpec> {
+    vec![
+        metric(
+            "contact_angle",
+            Unit::Degrees,
+            2.0,
+            "#4: within 2 deg for 30..150 (worse of left and right)",
+        ),
+        metric(
+            "base_width",
+            Unit::Relative,
+            0.02,
+            "#4: base width within 2 % of the cap",
+        ),
+        metric(
+            "height",
+            Unit::Relative,
+            0.02,
+            "#4: height within 2 % of the cap",
+        ),
+        metric(
+            "liquid_area",
+            Unit::Relative,
+            0.01,
+            "#4: area conserved within 1 %",
+        ),
+    ]
+}
+
 struct Plan {
     static_drop: Vec<f64>,
     square: Vec<f64>,
@@ -136,12 +166,30 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             ]),
             resolution_name: "R0/dx".into(),
             resolutions: plan.sessile.clone(),
-            metrics: vec![
-                metric("contact_angle", Unit::Degrees, 2.0, "#4: within 2 deg for 30..150 (worse of left and right)"),
-                metric("base_width", Unit::Relative, 0.02, "#4: base width within 2 % of the cap"),
-                metric("height", Unit::Relative, 0.02, "#4: height within 2 % of the cap"),
-                metric("liquid_area", Unit::Relative, 0.01, "#4: area conserved within 1 %"),
-            ],
+            metrics: sessile_metrics(),
+            record_angles: true,
+        });
+    }
+    // The same drops with the contact-line force scheme (README "Method notes"; issue #4 note,
+    // session 9), side by side with the default level-set wall condition above.
+    for &theta in &plan.sessile_angles {
+        v.push(CaseSpec {
+            id: format!("sessile-force-{theta}"),
+            title: format!(
+                "Sessile drop from a half-disc, theta = {theta} deg, no gravity, equal densities, {} reference times, contact-line force scheme (shifting 0.1, stabilised projection 0.01): circular cap of the same area",
+                plan.sessile_end_times
+            ),
+            preset: "sessile-drop".into(),
+            params: params(&[
+                ("theta", json!(theta)),
+                ("end_times", json!(plan.sessile_end_times)),
+                ("scheme.contact_line", json!("force")),
+                ("scheme.shifting", json!(0.1)),
+                ("scheme.pressure_stabilisation", json!(0.01)),
+            ]),
+            resolution_name: "R0/dx".into(),
+            resolutions: plan.sessile.clone(),
+            metrics: sessile_metrics(),
             record_angles: true,
         });
     }
