@@ -56,6 +56,33 @@ fn sessile_metrics() -> Vec<MetricSpec> {
     ]
 }
 
+/// An oscillating drop from the mode-2 shape start (5 % amplitude, at rest) at kinematic
+/// viscosity `nu` (m^2/s), run for `periods` inviscid periods.
+fn oscillating_case(
+    id: &str,
+    title: &str,
+    nu: f64,
+    periods: f64,
+    resolutions: &[f64],
+    metrics: Vec<MetricSpec>,
+) -> CaseSpec {
+    CaseSpec {
+        id: id.into(),
+        title: title.into(),
+        preset: "oscillating-drop".into(),
+        params: params(&[
+            ("v0", json!(0)),
+            ("amplitude", json!(0.05)),
+            ("periods", json!(periods)),
+            ("kinematic_viscosity", json!(nu)),
+        ]),
+        resolution_name: "R/dx".into(),
+        resolutions: resolutions.to_vec(),
+        metrics,
+        record_angles: false,
+    }
+}
+
 struct Plan {
     static_drop: Vec<f64>,
     square: Vec<f64>,
@@ -98,19 +125,13 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             ],
             record_angles: false,
         },
-        CaseSpec {
-            id: "oscillating-drop".into(),
-            title: "Oscillating drop, mode 2, 5 % amplitude, nu = 1e-3, 1.1 periods: 2D inviscid period".into(),
-            preset: "oscillating-drop".into(),
-            params: params(&[
-                ("v0", json!(0)),
-                ("amplitude", json!(0.05)),
-                ("periods", json!(1.1)),
-                ("kinematic_viscosity", json!(0.001)),
-            ]),
-            resolution_name: "R/dx".into(),
-            resolutions: plan.oscillating.clone(),
-            metrics: vec![
+        oscillating_case(
+            "oscillating-drop",
+            "Oscillating drop, mode 2, 5 % amplitude, nu = 1e-3, 1.1 periods: 2D inviscid period",
+            0.001,
+            1.1,
+            &plan.oscillating,
+            vec![
                 metric("period", Unit::Relative, 0.02, "#3: period within 2 % (goal 0.5 %)"),
                 metric(
                     "period_viscous_box",
@@ -119,28 +140,20 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
                     "#3: within 2 % of the scene's exact period (viscous mode x the box's inertia)",
                 ),
             ],
-            record_angles: false,
-        },
-        CaseSpec {
-            id: "oscillating-drop-viscous".into(),
-            title: "Oscillating drop, mode 2, 5 % amplitude, nu = 0.05 (the Morris start's, Oh = 0.11), 2 periods: the viscous two-fluid normal mode in the 5 R box".into(),
-            preset: "oscillating-drop".into(),
-            params: params(&[
-                ("v0", json!(0)),
-                ("amplitude", json!(0.05)),
-                ("periods", json!(2.0)),
-                ("kinematic_viscosity", json!(0.05)),
-            ]),
-            resolution_name: "R/dx".into(),
-            resolutions: plan.oscillating.clone(),
-            metrics: vec![metric(
+        ),
+        oscillating_case(
+            "oscillating-drop-viscous",
+            "Oscillating drop, mode 2, 5 % amplitude, nu = 0.05 (the Morris start's, Oh = 0.11), 2 periods: the viscous two-fluid normal mode in the 5 R box",
+            0.05,
+            2.0,
+            &plan.oscillating,
+            vec![metric(
                 "period_viscous_box",
                 Unit::Relative,
                 0.02,
                 "#3: period within 2 % (goal 0.5 %) of the exact viscous mode",
             )],
-            record_angles: false,
-        },
+        ),
         CaseSpec {
             id: "rayleigh-taylor".into(),
             title: "Rayleigh-Taylor, one wavelength (1 m), densities 3 / 1, g = 1, sigma = 0.01, nu = 1e-4, 1 % amplitude, 2 growth times: linear growth rate sqrt(A g k - sigma k^3 / (rho_h + rho_l))".into(),
