@@ -265,9 +265,9 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     // The scene's own exact period: the viscous two-fluid mode, times the inertia the walls of a
     // closed square box centred on the drop add (normal_modes; each a small correction of the
     // other's, combined as a product).
-    let constants = sim
-        .case_constants
-        .get_or_insert_with(|| oscillating_constants(&scene, reg, radius, rho_i, rho_o, sigma));
+    let constants = sim.case_constants.get_or_insert_with(|| {
+        oscillating_constants(&scene, reg, radius, rho_i, rho_o, sigma, period_exact)
+    });
     for &(k, v) in constants.iter() {
         cv.analytic.push(k, v);
         if k == "period_viscous_box" {
@@ -281,7 +281,8 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
 /// `damping_rate` of the viscous two-fluid mode, and `period_viscous_box` = that period (the
 /// inviscid one in the inviscid limit) times the inertia the walls of a closed square box
 /// centred on the drop add (normal_modes; each a small correction of the other's, combined as
-/// a product). An overdamped mode has no period: then none is reported.
+/// a product). An overdamped mode has no period: then none is reported. `period_inviscid` is
+/// the inviscid unbounded period (s).
 fn oscillating_constants(
     scene: &crate::scene::Scene,
     reg: Option<&crate::scene::Region>,
@@ -289,6 +290,7 @@ fn oscillating_constants(
     rho_i: f64,
     rho_o: f64,
     sigma: f64,
+    period_inviscid: f64,
 ) -> Vec<(&'static str, f64)> {
     let mut out = Vec::new();
     let idx = reg.and_then(|reg| scene.phase_index(&reg.phase));
@@ -302,7 +304,6 @@ fn oscillating_constants(
         mu_in: mu_i,
         mu_out: mu_o,
     };
-    let period_inviscid = 2.0 * PI / (6.0 * sigma / (radius.powi(3) * (rho_i + rho_o))).sqrt();
     let viscous = match normal_modes::viscous_mode(&drop, 2) {
         normal_modes::ViscousMode::Oscillating(m) => {
             out.push(("period_viscous", m.period));

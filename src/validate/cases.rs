@@ -83,6 +83,36 @@ fn oscillating_case(
     }
 }
 
+/// A sessile drop from a half-disc at `theta` (deg), no gravity, equal densities, the plan's
+/// resolutions and end time, with `extra` scene settings: case id `{prefix}-{theta}`, `scheme`
+/// appended to the title's description.
+fn sessile_case(
+    plan: &Plan,
+    theta: f64,
+    prefix: &str,
+    scheme: &str,
+    extra: &[(&str, Value)],
+) -> CaseSpec {
+    let mut p = vec![
+        ("theta", json!(theta)),
+        ("end_times", json!(plan.sessile_end_times)),
+    ];
+    p.extend_from_slice(extra);
+    CaseSpec {
+        id: format!("{prefix}-{theta}"),
+        title: format!(
+            "Sessile drop from a half-disc, theta = {theta} deg, no gravity, equal densities, {} reference times{scheme}: circular cap of the same area",
+            plan.sessile_end_times
+        ),
+        preset: "sessile-drop".into(),
+        params: params(&p),
+        resolution_name: "R0/dx".into(),
+        resolutions: plan.sessile.clone(),
+        metrics: sessile_metrics(),
+        record_angles: true,
+    }
+}
+
 struct Plan {
     static_drop: Vec<f64>,
     square: Vec<f64>,
@@ -104,7 +134,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             preset: "static-drop".into(),
             params: params(&[]),
             resolution_name: "R/dx".into(),
-            resolutions: plan.static_drop,
+            resolutions: plan.static_drop.clone(),
             metrics: vec![
                 metric("pressure_jump", Unit::Relative, 0.01, "#3: 1 % at R/dx = 20 (goal 0.3 % at 12.5)"),
                 metric("capillary_number", Unit::Absolute, 1e-4, "#3: Ca_sp < 1e-4 after 10 viscous times (goal 1e-6)"),
@@ -118,7 +148,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             preset: "square-drop".into(),
             params: params(&[("end", json!(plan.square_end))]),
             resolution_name: "a/(2 dx)".into(),
-            resolutions: plan.square,
+            resolutions: plan.square.clone(),
             metrics: vec![
                 metric("radius", Unit::Relative, 0.01, "#3: final radius within 1 %"),
                 metric("pressure_jump", Unit::Relative, 0.02, "#3: pressure jump within 2 %"),
@@ -160,51 +190,28 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             preset: "rayleigh-taylor".into(),
             params: params(&[]),
             resolution_name: "particles per wavelength".into(),
-            resolutions: plan.rayleigh_taylor,
+            resolutions: plan.rayleigh_taylor.clone(),
             metrics: vec![metric("growth_rate", Unit::Relative, 0.10, "#3: early growth rate within 10 % of linear theory")],
             record_angles: false,
         },
     ];
     for &theta in &plan.sessile_angles {
-        v.push(CaseSpec {
-            id: format!("sessile-{theta}"),
-            title: format!(
-                "Sessile drop from a half-disc, theta = {theta} deg, no gravity, equal densities, {} reference times: circular cap of the same area",
-                plan.sessile_end_times
-            ),
-            preset: "sessile-drop".into(),
-            params: params(&[
-                ("theta", json!(theta)),
-                ("end_times", json!(plan.sessile_end_times)),
-            ]),
-            resolution_name: "R0/dx".into(),
-            resolutions: plan.sessile.clone(),
-            metrics: sessile_metrics(),
-            record_angles: true,
-        });
+        v.push(sessile_case(&plan, theta, "sessile", "", &[]));
     }
     // The same drops with the contact-line force scheme (README "Method notes"; issue #4 note,
     // session 9), side by side with the default level-set wall condition above.
     for &theta in &plan.sessile_angles {
-        v.push(CaseSpec {
-            id: format!("sessile-force-{theta}"),
-            title: format!(
-                "Sessile drop from a half-disc, theta = {theta} deg, no gravity, equal densities, {} reference times, contact-line force scheme (shifting 0.1, stabilised projection 0.01): circular cap of the same area",
-                plan.sessile_end_times
-            ),
-            preset: "sessile-drop".into(),
-            params: params(&[
-                ("theta", json!(theta)),
-                ("end_times", json!(plan.sessile_end_times)),
+        v.push(sessile_case(
+            &plan,
+            theta,
+            "sessile-force",
+            ", contact-line force scheme (shifting 0.1, stabilised projection 0.01)",
+            &[
                 ("scheme.contact_line", json!("force")),
                 ("scheme.shifting", json!(0.1)),
                 ("scheme.pressure_stabilisation", json!(0.01)),
-            ]),
-            resolution_name: "R0/dx".into(),
-            resolutions: plan.sessile.clone(),
-            metrics: sessile_metrics(),
-            record_angles: true,
-        });
+            ],
+        ));
     }
     v.push(CaseSpec {
         id: "sessile-gravity".into(),
