@@ -2,7 +2,7 @@
 //! uninterrupted one: the state includes the warm starts and the matrices the pressure
 //! preconditioner was factored from (its factorisation is rebuilt bit for bit on restore).
 //!
-//! Layout: magic `MNSCKPT2`, then little-endian fields in a fixed order; the scene as JSON.
+//! Layout: magic `MNSCKPT3`, then little-endian fields in a fixed order; the scene as JSON.
 
 use crate::scene::Scene;
 
@@ -14,7 +14,7 @@ use super::sparse::Csr;
 use super::timestep::DtLimit;
 use super::{EngineError, Simulation};
 
-const MAGIC: &[u8; 8] = b"MNSCKPT2";
+const MAGIC: &[u8; 8] = b"MNSCKPT3";
 
 struct W(Vec<u8>);
 
@@ -132,6 +132,7 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
     w.u64(l.managed.filled as u64);
     w.u64(l.managed.merged as u64);
     w.u64(l.fallbacks as u64);
+    w.u64(l.projection_retries as u64);
     let t = &sim.totals;
     for v in [
         t.pressure_iterations,
@@ -141,6 +142,7 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
         t.merged,
         t.reinitialisations,
         t.reinitialised,
+        t.projection_retries,
     ] {
         w.u64(v);
     }
@@ -259,6 +261,7 @@ pub fn restore_with_limits(
             merged: r.u64()? as usize,
         },
         fallbacks: r.u64()? as usize,
+        projection_retries: r.u64()? as usize,
         walls: Default::default(),
     };
     sim.totals = Totals {
@@ -269,6 +272,7 @@ pub fn restore_with_limits(
         merged: r.u64()?,
         reinitialisations: r.u64()?,
         reinitialised: r.u64()?,
+        projection_retries: r.u64()?,
     };
     sim.history = pairs(r.f64s()?);
     let mut read_solver = || -> Result<(Option<Csr>, usize), EngineError> {

@@ -99,6 +99,10 @@ pub fn record(sim: &mut Simulation) -> (Record, CaseValues) {
     );
     r.push("nn_min", nn_min / dx);
     r.push("fit_fallbacks", last.fallbacks as f64);
+    if sim.two_part_pressure() {
+        // Velocity parts solved again by the projection guard, so far in the run.
+        r.push("projection_retries", sim.totals.projection_retries as f64);
+    }
     if sim.has_wetting() {
         // Wall particles near the contact line: wanted, given, and refused the angle condition.
         r.push("wall_candidates", last.walls.candidates as f64);

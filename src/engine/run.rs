@@ -221,6 +221,7 @@ pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
             "particles_filled": sim.totals.filled,
             "particles_merged": sim.totals.merged,
             "phi_reinitialisations": sim.totals.reinitialisations,
+            "projection_retries": sim.totals.projection_retries,
         }),
         final_,
         analytic: has_case.then_some(cv.analytic),

@@ -75,6 +75,9 @@ pub struct StepInfo {
     pub fallbacks: usize,
     /// Wall treatment of the step (contact-angle constraints, slipping wall particles).
     pub walls: super::wetting::WallStats,
+    /// Times the projection guard solved the velocity part of the pressure again with more
+    /// stabilisation (`PROJECTION_GAIN_MAX`).
+    pub projection_retries: usize,
 }
 
 /// Running totals.
@@ -94,6 +97,24 @@ pub struct Totals {
     pub reinitialisations: u64,
     /// Particle values re-initialised in all of them.
     pub reinitialised: u64,
+    /// Velocity parts of the pressure solved again by the projection guard.
+    pub projection_retries: u64,
+}
+
+/// Largest energy gain E(w) / E(v*_0) a two-part projection's velocity part may have before it
+/// is solved again with more stabilisation (`Simulation::velocity_part_gain`; continuum: 1).
+pub const PROJECTION_GAIN_MAX: f64 = 10.0;
+
+/// The next stabilisation of the projection guard's ladder: 0 -> 0.01, then x10 up to 1 (the
+/// compact least-squares Laplacian alone); None past 1.
+pub fn next_stabilisation(tau: f64) -> Option<f64> {
+    if tau >= 1.0 {
+        None
+    } else if tau <= 0.0 {
+        Some(0.01)
+    } else {
+        Some((10.0 * tau).min(1.0))
+    }
 }
 
 /// The whole simulation state.
@@ -156,6 +177,8 @@ pub struct Simulation {
     source: Vec<Vec2>,
     projector: Vec<Projector>,
     grad_p: Vec<Vec2>,
+    /// G p_v of the velocity part (the projection guard).
+    grad_pv: Vec<Vec2>,
     div: Vec<f64>,
     pressure_eq: Box<dyn PressureEquation>,
     pressure_solver: SystemSolver,
@@ -273,6 +296,7 @@ impl Simulation {
             source: Vec::new(),
             projector: Vec::new(),
             grad_p: Vec::new(),
+            grad_pv: Vec::new(),
             div: Vec::new(),
             pressure_eq,
             pressure_solver: SystemSolver::new(PcKind::Lu, tol),
@@ -294,6 +318,13 @@ impl Simulation {
     /// The scene.
     pub fn scene(&self) -> &Scene {
         &self.scene
+    }
+
+    /// True when the pressure is solved in two parts, the body-force part with the compatible
+    /// operator and the velocity part with the stabilised one (`scheme.pressure_stabilisation`).
+    pub fn two_part_pressure(&self) -> bool {
+        self.scene.scheme.pressure_stabilisation > 0.0
+            && self.scene.scheme.pressure == PressureScheme::Compatible
     }
 
     /// True when walls carry a contact-angle condition (a multiphase scene with walls).
@@ -578,8 +609,7 @@ impl Simulation {
         }
         // v** = v* + dt S F / rho (S F / rho kept for the force part of a two-part pressure).
         let tau = self.scene.scheme.pressure_stabilisation;
-        let two_part =
-            tau > 0.0 && self.scene.scheme.pressure == crate::scene::PressureScheme::Compatible;
+        let two_part = self.two_part_pressure();
         self.force_velocity
             .resize(if two_part { n } else { 0 }, [0.0; 2]);
         for i in 0..n {
@@ -669,26 +699,53 @@ impl Simulation {
             Ok(s) => info.pressure = s,
             Err(e) => return Err(self.diverged("pressure_solver", e.to_string(), None)),
         }
-        info.gauge_lambda = self.psol[n];
-        self.parts.p.copy_from_slice(&self.psol[..n]);
         // Correction.
         let t0 = Instant::now();
+        self.apply_correction(dt);
+        if two_part {
+            // Guard: the velocity part's projection must not create kinetic energy
+            // (`velocity_part_gain`); where it does, solve that part again with more
+            // stabilisation, keeping the least amplifying solution.
+            let mut tau_used = tau;
+            let mut best: Option<(f64, Vec<f64>)> = None;
+            while let Some(gain) = self.velocity_part_gain(dt) {
+                if best.as_ref().is_none_or(|(g, _)| gain < *g) {
+                    best = Some((gain, self.psol_velocity.clone()));
+                }
+                let Some(next) = next_stabilisation(tau_used) else {
+                    break;
+                };
+                match self.retry_velocity_part(dt, next) {
+                    Ok(s) => {
+                        info.pressure.iterations += s.iterations;
+                        info.pressure.residual = info.pressure.residual.max(s.residual);
+                        info.pressure.refactored = true;
+                    }
+                    Err(e) => return Err(self.diverged("pressure_solver", e.to_string(), None)),
+                }
+                tau_used = next;
+                info.projection_retries += 1;
+                self.totals.projection_retries += 1;
+                if self.velocity_part_gain(dt).is_none() {
+                    best = None;
+                    break;
+                }
+            }
+            if let Some((_, pv)) = best {
+                // Every rung amplified: keep the least amplifying velocity part (the energy
+                // guard below judges the step).
+                for ((p, q), b) in self.psol.iter_mut().zip(&self.psol_velocity).zip(&pv) {
+                    *p += b - q;
+                }
+                self.psol_velocity = pv;
+            }
+            if info.projection_retries > 0 {
+                self.apply_correction(dt);
+            }
+        }
+        info.gauge_lambda = self.psol[n];
+        self.parts.p.copy_from_slice(&self.psol[..n]);
         {
-            self.grad_p.resize(n, [0.0; 2]);
-            // The correction reads v* only; move v out so the input can borrow the particles.
-            let mut v = std::mem::take(&mut self.parts.v);
-            let inp = PressureInput {
-                nb: &self.nb,
-                st: &self.st,
-                parts: &self.parts,
-                rho: &self.rho,
-                dt,
-                vstar: &self.vstar,
-                source: &self.source,
-                projector: &self.projector,
-            };
-            pressure::correct(&inp, &self.psol[..n], &mut self.grad_p, &mut v);
-            self.parts.v = v;
             self.div.resize(n, 0.0);
             self.st.divergence(&self.nb, &self.parts.v, &mut self.div);
             let fl = &self.div[nw..];
@@ -720,13 +777,7 @@ impl Simulation {
             let ke = kinetic_energy(&self.parts, &self.rho, vol);
             let limit = budget.limit();
             if ke > limit {
-                let i = (nw..n)
-                    .max_by(|&a, &b| {
-                        let (va, vb) = (self.parts.v[a], self.parts.v[b]);
-                        (va[0] * va[0] + va[1] * va[1]).total_cmp(&(vb[0] * vb[0] + vb[1] * vb[1]))
-                    })
-                    .unwrap_or(nw);
-                let x = self.parts.x.get(i).copied();
+                let x = self.parts.x.get(self.fastest_fluid()).copied();
                 return Err(self.diverged(
                     "energy",
                     format!(
@@ -1030,6 +1081,116 @@ impl Simulation {
                 [1.0, 0.0, 0.0, 1.0]
             };
         }
+    }
+
+    /// The fluid particle with the largest speed (the first wall index without fluid).
+    fn fastest_fluid(&self) -> usize {
+        let nw = self.parts.n_wall;
+        (nw..self.parts.len())
+            .max_by(|&a, &b| {
+                let (va, vb) = (self.parts.v[a], self.parts.v[b]);
+                (va[0] * va[0] + va[1] * va[1]).total_cmp(&(vb[0] * vb[0] + vb[1] * vb[1]))
+            })
+            .unwrap_or(nw)
+    }
+
+    /// The correction v = v* - dt S (G p) / rho from the pressure in `psol` (pressure::correct).
+    fn apply_correction(&mut self, dt: f64) {
+        let n = self.parts.len();
+        self.grad_p.resize(n, [0.0; 2]);
+        // The correction reads v* only; move v out so the input can borrow the particles.
+        let mut v = std::mem::take(&mut self.parts.v);
+        let inp = PressureInput {
+            nb: &self.nb,
+            st: &self.st,
+            parts: &self.parts,
+            rho: &self.rho,
+            dt,
+            vstar: &self.vstar,
+            source: &self.source,
+            projector: &self.projector,
+        };
+        pressure::correct(&inp, &self.psol[..n], &mut self.grad_p, &mut v);
+        self.parts.v = v;
+    }
+
+    /// The energy gain E(w) / E(v*_0) of the velocity part of a two-part projection,
+    /// w = v*_0 - dt S (G p_v) / rho with v*_0 = v* - dt S F / rho, when it exceeds
+    /// [`PROJECTION_GAIN_MAX`], else None; E = sum over fluid particles of rho |v|^2.
+    ///
+    /// The exact projection onto solenoidal fields with no flow through the walls is orthogonal
+    /// in the rho-weighted L2 norm, so E(w) <= E(v*_0) whatever v*_0 is (the velocity part has
+    /// zero Neumann data); the discrete one stays at or below 1.02 in regular steps (issue #4 /
+    /// #7 note, session 13). Transient gains of 3 to 6 come and go on spreading and retracting
+    /// drops, and re-solving them changed those runs more than it helped, hence the bound of 10;
+    /// a runaway near-null mode of the operator shows 10 to 3.6e4 in one step (the latter at the
+    /// 30 deg, R0/dx 12 divergence). Energies below a floor, speeds of 1e-3 dx / dt, are
+    /// round-off of a fluid at rest.
+    fn velocity_part_gain(&mut self, dt: f64) -> Option<f64> {
+        let (nw, n) = (self.parts.n_wall, self.parts.len());
+        self.grad_pv.resize(n, [0.0; 2]);
+        self.st
+            .gradient(&self.nb, &self.psol_velocity[..n], &mut self.grad_pv);
+        let (mut e0, mut e1, mut m) = (0.0f64, 0.0f64, 0.0f64);
+        for i in nw..n {
+            let (s, g, f) = (self.projector[i], self.grad_pv[i], dt / self.rho[i]);
+            let fv = self.force_velocity[i];
+            let a = [self.vstar[i][0] - dt * fv[0], self.vstar[i][1] - dt * fv[1]];
+            let w = [
+                a[0] - f * (s[0] * g[0] + s[1] * g[1]),
+                a[1] - f * (s[2] * g[0] + s[3] * g[1]),
+            ];
+            e0 += self.rho[i] * (a[0] * a[0] + a[1] * a[1]);
+            e1 += self.rho[i] * (w[0] * w[0] + w[1] * w[1]);
+            m += self.rho[i];
+        }
+        let floor = m * (1e-3 * self.dx / dt).powi(2);
+        let bad = e1 > PROJECTION_GAIN_MAX * e0 + floor || !e1.is_finite();
+        bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
+    }
+
+    /// Solve the velocity part of the pressure again with the stabilisation `tau`
+    /// (pressure::stabilised) after the projection guard tripped, with a factorisation of its
+    /// own so the kept one of the regular steps stays as it was; `psol` becomes p_f + p_v.
+    fn retry_velocity_part(
+        &mut self,
+        dt: f64,
+        tau: f64,
+    ) -> Result<SolveStats, super::linear_solver::SolverError> {
+        let n = self.parts.len();
+        let inp = PressureInput {
+            nb: &self.nb,
+            st: &self.st,
+            parts: &self.parts,
+            rho: &self.rho,
+            dt,
+            vstar: &self.vstar,
+            source: &self.source,
+            projector: &self.projector,
+        };
+        let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
+        pressure::stabilised(
+            &inp,
+            &self.pa,
+            &self.pb,
+            &self.pb_force,
+            tau,
+            &mut self.pa_stab,
+            &mut self.pb_velocity,
+        );
+        let old = std::mem::take(&mut self.psol_velocity);
+        self.psol_velocity.resize(n + 1, 0.0);
+        let mut solver = SystemSolver::new(PcKind::Lu, self.pressure_solver.tol);
+        let sv = solver.solve(
+            &self.pa_stab,
+            &self.pb_velocity,
+            &mut self.psol_velocity,
+            atol,
+        )?;
+        for ((p, q), o) in self.psol.iter_mut().zip(&self.psol_velocity).zip(&old) {
+            *p += q - o;
+        }
+        Ok(sv)
     }
 
     /// Area per fluid particle (m^2): the box over the fluid particle count.

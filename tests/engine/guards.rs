@@ -111,3 +111,61 @@ fn spacing_guards_name_coincident_clumped_and_hole() {
     assert_eq!(f.guard, "hole", "{}", f.detail);
     assert!((f.at[0] - xc[0]).abs() < 1e-12 && (f.at[1] - xc[1]).abs() < 1e-12);
 }
+
+#[test]
+fn projection_guard_resolves_a_runaway_velocity_part() {
+    use meniscus::engine::run::Status;
+    use meniscus::engine::simulation::{next_stabilisation, PROJECTION_GAIN_MAX};
+    // The ladder of stabilisations the guard climbs: 0 -> 0.01 -> 0.1 -> 1, then none.
+    assert_eq!(next_stabilisation(0.0), Some(0.01));
+    assert_eq!(next_stabilisation(0.01), Some(0.1));
+    assert_eq!(next_stabilisation(0.5), Some(1.0));
+    assert_eq!(next_stabilisation(1.0), None);
+    assert_eq!(PROJECTION_GAIN_MAX, 10.0);
+    // The 30 deg half-disc of the force contact-line scheme at R0/dx 12 (seed 0, shifting 0.1,
+    // tau 0.01), the run of the sessile-force-30 validation case, to t = 1.5 s of its 6 s (the
+    // same steps: the output interval stays 0.15 s). Without the guard the velocity part of the
+    // pressure amplified a near-null mode of the stabilised operator next to the wall ahead of
+    // the spreading line: the projection multiplied the kinetic energy by 3.6e4 at step 299,
+    // 487 m/s, and the energy guard stopped the run (1.9e3 J/m). With it, step 299 is solved
+    // again at tau 0.1 and the run goes on. Measured: 1 retry, kinetic energy at most
+    // 0.0683 J/m (t = 0.9 s), 0.0494 J/m and max speed 0.234 m/s at the end, contour area
+    // -0.004 %.
+    let mut scene = preset(
+        "sessile-drop",
+        &[
+            ("theta", "30"),
+            ("resolution", "12"),
+            ("end_times", "6"),
+            ("scheme.contact_line", "\"force\""),
+            ("scheme.shifting", "0.1"),
+            ("scheme.pressure_stabilisation", "0.01"),
+        ],
+    );
+    scene.time.end = 1.5;
+    scene.output.frames = false;
+    let (s, records, sim) = super::support::run_scene(&scene);
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    assert!(
+        sim.totals.projection_retries >= 1,
+        "the guard did not engage"
+    );
+    let ke_max = records
+        .iter()
+        .map(|r| r.get("kinetic_energy").expect("kinetic_energy"))
+        .fold(0.0, f64::max);
+    let last = records.last().expect("records");
+    let v_end = last.get("max_speed").expect("max_speed");
+    eprintln!(
+        "projection guard: {} retries, max KE {ke_max:.4e} J/m, end max speed {v_end:.4} m/s, area {:+.4e}",
+        sim.totals.projection_retries,
+        super::support::error_of(&s, "liquid_area")
+    );
+    assert!(ke_max < 0.08, "{ke_max}");
+    assert!(v_end < 0.3, "{v_end}");
+    assert!(super::support::error_of(&s, "liquid_area").abs() < 1e-3);
+    assert_eq!(
+        last.get("projection_retries"),
+        Some(sim.totals.projection_retries as f64)
+    );
+}
