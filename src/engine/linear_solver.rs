@@ -167,6 +167,11 @@ impl SparseLu {
         }
         let m = SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip)
             .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;
+        // Sequential: faer splits a parallel factorisation by the pool's thread count, so its
+        // round-off (and, through a near-singular solve, a chaotic run) would depend on it; the
+        // sequential one equals the one-thread result bit for bit (issue #8 note, session 13).
+        // Cost measured before: ~1.2x on the 1e5 setup LU (115 s on 2 threads, 137 s on 1).
+        faer::set_global_parallelism(faer::Par::Seq);
         let lu = m
             .sp_lu()
             .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;

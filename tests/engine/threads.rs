@@ -1,6 +1,6 @@
 //! The engine's results do not depend on the number of rayon threads (issue #8): every parallel
-//! reduction and assembly works in fixed chunks, so a run on one thread and on two gives the same
-//! summary to round-off.
+//! reduction and assembly works in fixed chunks and the sparse LU is sequential, so a run on one
+//! thread and on two gives the same summary bit for bit.
 
 use meniscus::engine::run::Summary;
 use meniscus::Simulation;
@@ -48,6 +48,16 @@ fn check(scene: meniscus::Scene) {
             "final {k1}: {v1:e} (1 thread) vs {v2:e} (2 threads)"
         );
     }
+    // Bit for bit: the parallel parts work in fixed chunks and the sparse LU is sequential
+    // (linear_solver::SparseLu), so nothing depends on the thread count.
+    for ((k1, v1), (_, v2)) in s1.final_.values.iter().zip(&s2.final_.values) {
+        assert!(
+            v1.to_bits() == v2.to_bits() || (v1.is_nan() && v2.is_nan()),
+            "final {k1}: {v1:e} (1 thread) vs {v2:e} (2 threads), not bit for bit"
+        );
+    }
+    assert_eq!(a.parts.x, b.parts.x, "positions bit for bit");
+    assert_eq!(a.parts.p, b.parts.p, "pressures bit for bit");
     let pmax = a.parts.p.iter().fold(0.0f64, |m, p| m.max(p.abs()));
     let vmax = a
         .parts
