@@ -101,6 +101,23 @@ pub struct Totals {
     pub projection_retries: u64,
 }
 
+/// The pressure equation's view of the state (field by field, so the caller may still borrow
+/// other fields of the simulation mutably).
+macro_rules! pressure_input {
+    ($s:ident, $dt:expr) => {
+        PressureInput {
+            nb: &$s.nb,
+            st: &$s.st,
+            parts: &$s.parts,
+            rho: &$s.rho,
+            dt: $dt,
+            vstar: &$s.vstar,
+            source: &$s.source,
+            projector: &$s.projector,
+        }
+    };
+}
+
 /// Largest energy gain E(w) / E(v*_0) a two-part projection's velocity part may have before it
 /// is solved again with more stabilisation (`Simulation::velocity_part_gain`; continuum: 1).
 pub const PROJECTION_GAIN_MAX: f64 = 10.0;
@@ -627,16 +644,7 @@ impl Simulation {
         // Pressure.
         let t0 = Instant::now();
         let pres = {
-            let inp = PressureInput {
-                nb: &self.nb,
-                st: &self.st,
-                parts: &self.parts,
-                rho: &self.rho,
-                dt,
-                vstar: &self.vstar,
-                source: &self.source,
-                projector: &self.projector,
-            };
+            let inp = pressure_input!(self, dt);
             pressure::assemble_bordered(
                 self.pressure_eq.as_ref(),
                 &inp,
@@ -708,9 +716,10 @@ impl Simulation {
             // stabilisation, keeping the least amplifying solution.
             let mut tau_used = tau;
             let mut best: Option<(f64, Vec<f64>)> = None;
-            while let Some(gain) = self.velocity_part_gain(dt) {
-                if best.as_ref().is_none_or(|(g, _)| gain < *g) {
-                    best = Some((gain, self.psol_velocity.clone()));
+            let mut gain = self.velocity_part_gain(dt);
+            while let Some(g) = gain {
+                if best.as_ref().is_none_or(|(b, _)| g < *b) {
+                    best = Some((g, self.psol_velocity.clone()));
                 }
                 let Some(next) = next_stabilisation(tau_used) else {
                     break;
@@ -726,12 +735,9 @@ impl Simulation {
                 tau_used = next;
                 info.projection_retries += 1;
                 self.totals.projection_retries += 1;
-                if self.velocity_part_gain(dt).is_none() {
-                    best = None;
-                    break;
-                }
+                gain = self.velocity_part_gain(dt);
             }
-            if let Some((_, pv)) = best {
+            if let (Some(_), Some((_, pv))) = (gain, best) {
                 // Every rung amplified: keep the least amplifying velocity part (the energy
                 // guard below judges the step).
                 for ((p, q), b) in self.psol.iter_mut().zip(&self.psol_velocity).zip(&pv) {
@@ -1033,16 +1039,7 @@ impl Simulation {
             self.vstar[i] = [s[0] * a[0] + s[1] * a[1], s[2] * a[0] + s[3] * a[1]];
             self.source[i] = self.force[i];
         }
-        let inp = PressureInput {
-            nb: &self.nb,
-            st: &self.st,
-            parts: &self.parts,
-            rho: &self.rho,
-            dt: 1.0,
-            vstar: &self.vstar,
-            source: &self.source,
-            projector: &self.projector,
-        };
+        let inp = pressure_input!(self, 1.0);
         pressure::assemble_bordered(self.pressure_eq.as_ref(), &inp, &mut self.pa, &mut self.pb);
         let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
         self.psol.clear();
@@ -1100,16 +1097,7 @@ impl Simulation {
         self.grad_p.resize(n, [0.0; 2]);
         // The correction reads v* only; move v out so the input can borrow the particles.
         let mut v = std::mem::take(&mut self.parts.v);
-        let inp = PressureInput {
-            nb: &self.nb,
-            st: &self.st,
-            parts: &self.parts,
-            rho: &self.rho,
-            dt,
-            vstar: &self.vstar,
-            source: &self.source,
-            projector: &self.projector,
-        };
+        let inp = pressure_input!(self, dt);
         pressure::correct(&inp, &self.psol[..n], &mut self.grad_p, &mut v);
         self.parts.v = v;
     }
@@ -1158,16 +1146,7 @@ impl Simulation {
         tau: f64,
     ) -> Result<SolveStats, super::linear_solver::SolverError> {
         let n = self.parts.len();
-        let inp = PressureInput {
-            nb: &self.nb,
-            st: &self.st,
-            parts: &self.parts,
-            rho: &self.rho,
-            dt,
-            vstar: &self.vstar,
-            source: &self.source,
-            projector: &self.projector,
-        };
+        let inp = pressure_input!(self, dt);
         let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
         pressure::stabilised(
             &inp,
