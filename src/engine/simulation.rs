@@ -12,12 +12,13 @@ use crate::scene::{PressureScheme, Scene};
 use super::domain::{Box2, Vec2};
 use super::guards::{check_spacing, kinetic_energy, EnergyBudget};
 use super::least_squares::{FitQuality, Stencils};
-use super::linear_solver::{PcKind, SolveStats, SystemSolver};
+use super::linear_solver::SolveStats;
 use super::management::{manage, ManagementStats};
 use super::neighbours::Neighbours;
 use super::particles::{domain_of, initial_particles, lattice_spacing, Particles, WallBc};
 use super::pressure::{
-    self, classic::Classic, compatible::Compatible, PressureEquation, PressureInput, Projector,
+    self, classic::Classic, compatible::Compatible, projection::Projection, PressureEquation,
+    PressureInput, Projector,
 };
 use super::sparse::Csr;
 use super::surface_tension::{Curvature, Interface};
@@ -76,7 +77,7 @@ pub struct StepInfo {
     /// Wall treatment of the step (contact-angle constraints, slipping wall particles).
     pub walls: super::wetting::WallStats,
     /// Times the projection guard solved the velocity part of the pressure again with more
-    /// stabilisation (`PROJECTION_GAIN_MAX`).
+    /// stabilisation (`pressure::projection::PROJECTION_GAIN_MAX`).
     pub projection_retries: usize,
 }
 
@@ -116,22 +117,6 @@ macro_rules! pressure_input {
             projector: &$s.projector,
         }
     };
-}
-
-/// Largest energy gain E(w) / E(v*_0) a two-part projection's velocity part may have before it
-/// is solved again with more stabilisation (`Simulation::velocity_part_gain`; continuum: 1).
-pub const PROJECTION_GAIN_MAX: f64 = 10.0;
-
-/// The next stabilisation of the projection guard's ladder: 0 -> 0.01, then x10 up to 1 (the
-/// compact least-squares Laplacian alone); None past 1.
-pub fn next_stabilisation(tau: f64) -> Option<f64> {
-    if tau >= 1.0 {
-        None
-    } else if tau <= 0.0 {
-        Some(0.01)
-    } else {
-        Some((10.0 * tau).min(1.0))
-    }
 }
 
 /// The whole simulation state.
@@ -174,7 +159,6 @@ pub struct Simulation {
     management_on: bool,
     stages: Vec<&'static str>,
     stage_seconds: Vec<f64>,
-    pressure_assembly_seconds: f64,
     /// Factorisation seconds spent before the first step (the initial pressure).
     setup_factor_seconds: f64,
     // Step work arrays, reused.
@@ -194,22 +178,10 @@ pub struct Simulation {
     source: Vec<Vec2>,
     projector: Vec<Projector>,
     grad_p: Vec<Vec2>,
-    /// G p_v of the velocity part (the projection guard).
-    grad_pv: Vec<Vec2>,
     div: Vec<f64>,
-    pressure_eq: Box<dyn PressureEquation>,
-    pressure_solver: SystemSolver,
-    /// The solver of the velocity part's stabilised operator (its own LU).
-    velocity_solver: SystemSolver,
-    pa: Csr,
-    pb: Vec<f64>,
-    psol: Vec<f64>,
-    /// The stabilised operator of the velocity part of the pressure, its right-hand side and
-    /// solution, the body-force part's right-hand side, and S F / rho (pressure::stabilised).
-    pa_stab: Csr,
-    pb_velocity: Vec<f64>,
-    psol_velocity: Vec<f64>,
-    pb_force: Vec<f64>,
+    /// The pressure solve and what it keeps across steps.
+    projection: Projection,
+    /// S F / rho per particle, the body-force part of a two-part projection.
     force_velocity: Vec<Vec2>,
     viscous: Option<Viscous>,
     wetting: Option<Wetting>,
@@ -227,7 +199,7 @@ impl Simulation {
             sim.ensure_lists();
             sim.material();
             sim.initial_pressure()?;
-            sim.setup_factor_seconds = sim.pressure_solver.factor_seconds;
+            sim.setup_factor_seconds = sim.projection.factor_seconds();
         }
         Ok(sim)
     }
@@ -271,6 +243,14 @@ impl Simulation {
             PressureScheme::Compatible => Box::new(Compatible),
             PressureScheme::Classic => Box::new(Classic),
         };
+        let two_part = scene.scheme.pressure_stabilisation > 0.0
+            && scene.scheme.pressure == PressureScheme::Compatible;
+        let projection = Projection::new(
+            pressure_eq,
+            two_part.then_some(scene.scheme.pressure_stabilisation),
+            tol,
+            dx,
+        );
         let nst = stages.len();
         let wetting = (multiphase && walls).then(|| wetting_of(scene, &parts));
         Self {
@@ -297,7 +277,6 @@ impl Simulation {
             management_on,
             stages,
             stage_seconds: vec![0.0; nst],
-            pressure_assembly_seconds: 0.0,
             setup_factor_seconds: 0.0,
             nb: Neighbours::default(),
             st: Stencils::default(),
@@ -313,18 +292,8 @@ impl Simulation {
             source: Vec::new(),
             projector: Vec::new(),
             grad_p: Vec::new(),
-            grad_pv: Vec::new(),
             div: Vec::new(),
-            pressure_eq,
-            pressure_solver: SystemSolver::new(PcKind::Lu, tol),
-            velocity_solver: SystemSolver::new(PcKind::Lu, tol),
-            pa: Csr::default(),
-            pb: Vec::new(),
-            psol: Vec::new(),
-            pa_stab: Csr::default(),
-            pb_velocity: Vec::new(),
-            psol_velocity: Vec::new(),
-            pb_force: Vec::new(),
+            projection,
             force_velocity: Vec::new(),
             viscous: viscous_on.then(|| Viscous::new(tol)),
             wetting,
@@ -340,8 +309,7 @@ impl Simulation {
     /// True when the pressure is solved in two parts, the body-force part with the compatible
     /// operator and the velocity part with the stabilised one (`scheme.pressure_stabilisation`).
     pub fn two_part_pressure(&self) -> bool {
-        self.scene.scheme.pressure_stabilisation > 0.0
-            && self.scene.scheme.pressure == PressureScheme::Compatible
+        self.projection.two_part()
     }
 
     /// True when walls carry a contact-angle condition (a multiphase scene with walls).
@@ -371,15 +339,11 @@ impl Simulation {
             .position(|s| *s == stage::PRESSURE)
             .map(|k| self.stage_seconds[k])
             .unwrap_or(0.0);
-        let fact = (self.pressure_solver.factor_seconds + self.velocity_solver.factor_seconds
-            - self.setup_factor_seconds)
-            .max(0.0);
-        v.push(("pressure.assembly", self.pressure_assembly_seconds));
+        let fact = (self.projection.factor_seconds() - self.setup_factor_seconds).max(0.0);
+        let assembly = self.projection.assembly_seconds();
+        v.push(("pressure.assembly", assembly));
         v.push(("pressure.factorisation", fact));
-        v.push((
-            "pressure.iterations",
-            (total - self.pressure_assembly_seconds - fact).max(0.0),
-        ));
+        v.push(("pressure.iterations", (total - assembly - fact).max(0.0)));
         v.push(("setup.factorisation", self.setup_factor_seconds));
         v
     }
@@ -625,7 +589,6 @@ impl Simulation {
             }
         }
         // v** = v* + dt S F / rho (S F / rho kept for the force part of a two-part pressure).
-        let tau = self.scene.scheme.pressure_stabilisation;
         let two_part = self.two_part_pressure();
         self.force_velocity
             .resize(if two_part { n } else { 0 }, [0.0; 2]);
@@ -641,116 +604,33 @@ impl Simulation {
             self.vstar[i][0] += dt * a[0];
             self.vstar[i][1] += dt * a[1];
         }
-        // Pressure.
+        // Pressure (with the projection guard of a two-part pressure, pressure::projection).
         let t0 = Instant::now();
         let pres = {
             let inp = pressure_input!(self, dt);
-            pressure::assemble_bordered(
-                self.pressure_eq.as_ref(),
+            self.projection.solve(
                 &inp,
-                &mut self.pa,
-                &mut self.pb,
-            );
-            let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
-            self.psol.clear();
-            self.psol.extend_from_slice(&self.parts.p);
-            self.psol.push(self.last.gauge_lambda);
-            if two_part {
-                // p = p_f + p_v: the body-force part with the compatible operator (exact
-                // balance), the velocity part with the stabilised one (pressure::stabilised).
-                pressure::force_rhs(&inp, &self.force_velocity, &mut self.pb_force);
-                pressure::stabilised(
-                    &inp,
-                    &self.pa,
-                    &self.pb,
-                    &self.pb_force,
-                    tau,
-                    &mut self.pa_stab,
-                    &mut self.pb_velocity,
-                );
-                self.pressure_assembly_seconds += t0.elapsed().as_secs_f64();
-                self.psol_velocity.clear();
-                self.psol_velocity.resize(n + 1, 0.0);
-                self.velocity_solver
-                    .solve(
-                        &self.pa_stab,
-                        &self.pb_velocity,
-                        &mut self.psol_velocity,
-                        atol,
-                    )
-                    .and_then(|sv| {
-                        let sf = self.pressure_solver.solve(
-                            &self.pa,
-                            &self.pb_force,
-                            &mut self.psol,
-                            atol,
-                        )?;
-                        for (p, q) in self.psol.iter_mut().zip(&self.psol_velocity) {
-                            *p += q;
-                        }
-                        Ok(SolveStats {
-                            iterations: sv.iterations + sf.iterations,
-                            residual: sv.residual.max(sf.residual),
-                            refactored: sv.refactored || sf.refactored,
-                        })
-                    })
-            } else {
-                self.pressure_assembly_seconds += t0.elapsed().as_secs_f64();
-                self.pressure_solver
-                    .solve(&self.pa, &self.pb, &mut self.psol, atol)
-            }
+                &self.parts.p,
+                self.last.gauge_lambda,
+                &self.force_velocity,
+            )
         };
         if let Some(k) = self.stages.iter().position(|s| *s == stage::PRESSURE) {
             self.stage_seconds[k] += t0.elapsed().as_secs_f64();
         }
         match pres {
-            Ok(s) => info.pressure = s,
+            Ok(s) => {
+                info.pressure = s.stats;
+                info.projection_retries = s.retries;
+                self.totals.projection_retries += s.retries as u64;
+            }
             Err(e) => return Err(self.diverged("pressure_solver", e.to_string(), None)),
         }
         // Correction.
         let t0 = Instant::now();
         self.apply_correction(dt);
-        if two_part {
-            // Guard: the velocity part's projection must not create kinetic energy
-            // (`velocity_part_gain`); where it does, solve that part again with more
-            // stabilisation, keeping the least amplifying solution.
-            let mut tau_used = tau;
-            let mut best: Option<(f64, Vec<f64>)> = None;
-            let mut gain = self.velocity_part_gain(dt);
-            while let Some(g) = gain {
-                if best.as_ref().is_none_or(|(b, _)| g < *b) {
-                    best = Some((g, self.psol_velocity.clone()));
-                }
-                let Some(next) = next_stabilisation(tau_used) else {
-                    break;
-                };
-                match self.retry_velocity_part(dt, next) {
-                    Ok(s) => {
-                        info.pressure.iterations += s.iterations;
-                        info.pressure.residual = info.pressure.residual.max(s.residual);
-                        info.pressure.refactored = true;
-                    }
-                    Err(e) => return Err(self.diverged("pressure_solver", e.to_string(), None)),
-                }
-                tau_used = next;
-                info.projection_retries += 1;
-                self.totals.projection_retries += 1;
-                gain = self.velocity_part_gain(dt);
-            }
-            if let (Some(_), Some((_, pv))) = (gain, best) {
-                // Every rung amplified: keep the least amplifying velocity part (the energy
-                // guard below judges the step).
-                for ((p, q), b) in self.psol.iter_mut().zip(&self.psol_velocity).zip(&pv) {
-                    *p += b - q;
-                }
-                self.psol_velocity = pv;
-            }
-            if info.projection_retries > 0 {
-                self.apply_correction(dt);
-            }
-        }
-        info.gauge_lambda = self.psol[n];
-        self.parts.p.copy_from_slice(&self.psol[..n]);
+        info.gauge_lambda = self.projection.gauge();
+        self.parts.p.copy_from_slice(self.projection.pressure());
         {
             self.div.resize(n, 0.0);
             self.st.divergence(&self.nb, &self.parts.v, &mut self.div);
@@ -1040,17 +920,10 @@ impl Simulation {
             self.source[i] = self.force[i];
         }
         let inp = pressure_input!(self, 1.0);
-        pressure::assemble_bordered(self.pressure_eq.as_ref(), &inp, &mut self.pa, &mut self.pb);
-        let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
-        self.psol.clear();
-        self.psol.resize(n + 1, 0.0);
-        match self
-            .pressure_solver
-            .solve(&self.pa, &self.pb, &mut self.psol, atol)
-        {
+        match self.projection.solve_whole(&inp) {
             Ok(_) => {
-                self.parts.p.copy_from_slice(&self.psol[..n]);
-                self.last.gauge_lambda = self.psol[n];
+                self.parts.p.copy_from_slice(self.projection.pressure());
+                self.last.gauge_lambda = self.projection.gauge();
                 Ok(())
             }
             Err(e) => Err(self.diverged("pressure_solver", format!("initial pressure: {e}"), None)),
@@ -1091,85 +964,15 @@ impl Simulation {
             .unwrap_or(nw)
     }
 
-    /// The correction v = v* - dt S (G p) / rho from the pressure in `psol` (pressure::correct).
+    /// The correction v = v* - dt S (G p) / rho from the pressure of the last solve (pressure::correct).
     fn apply_correction(&mut self, dt: f64) {
         let n = self.parts.len();
         self.grad_p.resize(n, [0.0; 2]);
         // The correction reads v* only; move v out so the input can borrow the particles.
         let mut v = std::mem::take(&mut self.parts.v);
         let inp = pressure_input!(self, dt);
-        pressure::correct(&inp, &self.psol[..n], &mut self.grad_p, &mut v);
+        pressure::correct(&inp, self.projection.pressure(), &mut self.grad_p, &mut v);
         self.parts.v = v;
-    }
-
-    /// The energy gain E(w) / E(v*_0) of the velocity part of a two-part projection,
-    /// w = v*_0 - dt S (G p_v) / rho with v*_0 = v* - dt S F / rho, when it exceeds
-    /// [`PROJECTION_GAIN_MAX`], else None; E = sum over fluid particles of rho |v|^2.
-    ///
-    /// The exact projection onto solenoidal fields with no flow through the walls is orthogonal
-    /// in the rho-weighted L2 norm, so E(w) <= E(v*_0) whatever v*_0 is (the velocity part has
-    /// zero Neumann data); the discrete one stays at or below 1.02 in regular steps (issue #4 /
-    /// #7 note, session 13). Transient gains of 3 to 6 come and go on spreading and retracting
-    /// drops, and re-solving them changed those runs more than it helped, hence the bound of 10;
-    /// a runaway near-null mode of the operator shows 10 to 3.6e4 in one step (the latter at the
-    /// 30 deg, R0/dx 12 divergence). Energies below a floor, speeds of 1e-3 dx / dt, are
-    /// round-off of a fluid at rest.
-    fn velocity_part_gain(&mut self, dt: f64) -> Option<f64> {
-        let (nw, n) = (self.parts.n_wall, self.parts.len());
-        self.grad_pv.resize(n, [0.0; 2]);
-        self.st
-            .gradient(&self.nb, &self.psol_velocity[..n], &mut self.grad_pv);
-        let (mut e0, mut e1, mut m) = (0.0f64, 0.0f64, 0.0f64);
-        for i in nw..n {
-            let (s, g, f) = (self.projector[i], self.grad_pv[i], dt / self.rho[i]);
-            let fv = self.force_velocity[i];
-            let a = [self.vstar[i][0] - dt * fv[0], self.vstar[i][1] - dt * fv[1]];
-            let w = [
-                a[0] - f * (s[0] * g[0] + s[1] * g[1]),
-                a[1] - f * (s[2] * g[0] + s[3] * g[1]),
-            ];
-            e0 += self.rho[i] * (a[0] * a[0] + a[1] * a[1]);
-            e1 += self.rho[i] * (w[0] * w[0] + w[1] * w[1]);
-            m += self.rho[i];
-        }
-        let floor = m * (1e-3 * self.dx / dt).powi(2);
-        let bad = e1 > PROJECTION_GAIN_MAX * e0 + floor || !e1.is_finite();
-        bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
-    }
-
-    /// Solve the velocity part of the pressure again with the stabilisation `tau`
-    /// (pressure::stabilised) after the projection guard tripped, with a factorisation of its
-    /// own so the kept one of the regular steps stays as it was; `psol` becomes p_f + p_v.
-    fn retry_velocity_part(
-        &mut self,
-        dt: f64,
-        tau: f64,
-    ) -> Result<SolveStats, super::linear_solver::SolverError> {
-        let n = self.parts.len();
-        let inp = pressure_input!(self, dt);
-        let atol = self.pressure_solver.tol * pressure::rhs_scale(&inp);
-        pressure::stabilised(
-            &inp,
-            &self.pa,
-            &self.pb,
-            &self.pb_force,
-            tau,
-            &mut self.pa_stab,
-            &mut self.pb_velocity,
-        );
-        let old = std::mem::take(&mut self.psol_velocity);
-        self.psol_velocity.resize(n + 1, 0.0);
-        let mut solver = SystemSolver::new(PcKind::Lu, self.pressure_solver.tol);
-        let sv = solver.solve(
-            &self.pa_stab,
-            &self.pb_velocity,
-            &mut self.psol_velocity,
-            atol,
-        )?;
-        for ((p, q), o) in self.psol.iter_mut().zip(&self.psol_velocity).zip(&old) {
-            *p += q - o;
-        }
-        Ok(sv)
     }
 
     /// Area per fluid particle (m^2): the box over the fluid particle count.
@@ -1191,19 +994,18 @@ impl Simulation {
     /// The bordered pressure system A [p; lambda] = b of the last solve (benchmarks, solver
     /// studies).
     pub fn pressure_system(&self) -> (&Csr, &[f64]) {
-        (&self.pa, &self.pb)
+        self.projection.system()
     }
 
     /// Pressure solver factorisations so far (both parts of a stabilised projection).
     pub fn factorisations(&self) -> usize {
-        self.pressure_solver.factorisations + self.velocity_solver.factorisations
+        self.projection.factorisations()
     }
 
     /// Internal parts for checkpointing: per pressure system (the body-force or only one, then
     /// the velocity part's), the matrix its LU was built from and its factorisation count.
     pub(crate) fn solver_state(&self) -> [(Option<&Csr>, usize); 2] {
-        [&self.pressure_solver, &self.velocity_solver]
-            .map(|s| (s.factored.as_ref(), s.factorisations))
+        self.projection.solver_state()
     }
 
     /// Restore solver state from a checkpoint (in the order of [`Self::solver_state`]).
@@ -1211,10 +1013,8 @@ impl Simulation {
         &mut self,
         state: [(Option<Csr>, usize); 2],
     ) -> Result<(), EngineError> {
-        let [(a, na), (b, nb)] = state;
-        self.pressure_solver
-            .restore(a, na)
-            .and_then(|_| self.velocity_solver.restore(b, nb))
+        self.projection
+            .restore(state)
             .map_err(|e| EngineError::Checkpoint(e.to_string()))
     }
 

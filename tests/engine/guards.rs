@@ -114,8 +114,8 @@ fn spacing_guards_name_coincident_clumped_and_hole() {
 
 #[test]
 fn projection_guard_resolves_a_runaway_velocity_part() {
+    use meniscus::engine::pressure::projection::{next_stabilisation, PROJECTION_GAIN_MAX};
     use meniscus::engine::run::Status;
-    use meniscus::engine::simulation::{next_stabilisation, PROJECTION_GAIN_MAX};
     // The ladder of stabilisations the guard climbs: 0 -> 0.01 -> 0.1 -> 1, then none.
     assert_eq!(next_stabilisation(0.0), Some(0.01));
     assert_eq!(next_stabilisation(0.01), Some(0.1));

@@ -9,6 +9,7 @@
 
 pub mod classic;
 pub mod compatible;
+pub mod projection;
 
 use rayon::prelude::*;
 
