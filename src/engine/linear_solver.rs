@@ -167,11 +167,10 @@ impl SparseLu {
         }
         let m = SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip)
             .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;
-        // Sequential: faer splits a parallel factorisation by the pool's thread count, so its
-        // round-off (and, through a near-singular solve, a chaotic run) would depend on it; the
-        // sequential one equals the one-thread result bit for bit (issue #8 note, session 13).
-        // Cost measured before: ~1.2x on the 1e5 setup LU (115 s on 2 threads, 137 s on 1).
-        faer::set_global_parallelism(faer::Par::Seq);
+        // Sequential by construction (faer is built without its rayon feature): a parallel
+        // factorisation is split by the pool's thread count, so its round-off (and, through a
+        // near-singular solve, a chaotic run) would depend on it (issue #8 note, session 13).
+        // Measured at 1e5 (session 14): setup LU 92-102 s sequential, 100-137 s parallel before.
         let lu = m
             .sp_lu()
             .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;
