@@ -174,15 +174,7 @@ impl Projection {
             return Ok(Solved { stats, retries: 0 });
         };
         force_rhs(inp, force_velocity, &mut self.b_force);
-        stabilised(
-            inp,
-            &self.a,
-            &self.b,
-            &self.b_force,
-            tau,
-            &mut self.a_stab,
-            &mut self.b_velocity,
-        );
+        self.assemble_velocity_part(inp, tau);
         self.assembly_seconds += t0.elapsed().as_secs_f64();
         self.sol_velocity.clear();
         self.sol_velocity.resize(n + 1, 0.0);
@@ -274,6 +266,20 @@ impl Projection {
         bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
     }
 
+    /// The velocity part's stabilised system A_s p_v = b - b_f with the stabilisation `tau`
+    /// (pressure::stabilised), from the assembled A, b and b_f.
+    fn assemble_velocity_part(&mut self, inp: &PressureInput<'_>, tau: f64) {
+        stabilised(
+            inp,
+            &self.a,
+            &self.b,
+            &self.b_force,
+            tau,
+            &mut self.a_stab,
+            &mut self.b_velocity,
+        );
+    }
+
     /// Solve the velocity part again with the stabilisation `tau` after the guard tripped,
     /// with a factorisation of its own so the kept one of the regular steps stays as it was;
     /// the solution becomes p_f + p_v.
@@ -284,15 +290,7 @@ impl Projection {
         atol: f64,
     ) -> Result<SolveStats, SolverError> {
         let n = inp.parts.len();
-        stabilised(
-            inp,
-            &self.a,
-            &self.b,
-            &self.b_force,
-            tau,
-            &mut self.a_stab,
-            &mut self.b_velocity,
-        );
+        self.assemble_velocity_part(inp, tau);
         let old = std::mem::take(&mut self.sol_velocity);
         self.sol_velocity.resize(n + 1, 0.0);
         let mut solver = SystemSolver::new(PcKind::Lu, self.solver.tol);
