@@ -16,6 +16,7 @@ use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Through
 use meniscus::engine::least_squares::Stencils;
 use meniscus::engine::linear_solver::{Preconditioner, SparseLu};
 use meniscus::engine::neighbours::Neighbours;
+use meniscus::engine::ordering::nested_dissection;
 use meniscus::engine::sparse::Csr;
 use meniscus::scene::presets;
 use meniscus::Simulation;
@@ -97,9 +98,14 @@ fn report() {
         let mut y = vec![0.0; a.n];
         let spmv = best_of(20, || a.mul(black_box(&x), &mut y));
         let spmv_bytes = (a.nnz() * 12 + a.n * 8 * 3) as f64;
+        // faer's own COLAMD order, for comparison with the engine's nested dissection below.
+        let t = Instant::now();
+        drop(SparseLu::new(&a));
+        let factor_colamd = t.elapsed().as_secs_f64();
         let rss_a = rss_kib();
         let t = Instant::now();
-        let lu = SparseLu::new(&a);
+        let order = nested_dissection(&a, &sim.parts.x);
+        let lu = SparseLu::with_order(&a, &order);
         let factor = t.elapsed().as_secs_f64();
         let lu_kib = rss_kib() - rss_a;
         let (lu_apply, lu_bytes) = match &lu {
@@ -116,7 +122,8 @@ fn report() {
         println!(
             "n = {np}: first step {step:.3} s ({:.0} particle-steps/s); resident {:.0} B/particle \
              after the first step; pressure matrix {} nnz ({:.0} per row, {:.0} B/particle); \
-             SpMV {:.2} ms ({:.1} GB/s effective); LU factor {factor:.2} s, factors ~{:.0} B/particle, \
+             SpMV {:.2} ms ({:.1} GB/s effective); LU factor {factor:.2} s with the nested-dissection \
+             order (COLAMD: {factor_colamd:.2} s), factors ~{:.0} B/particle, \
              LU apply {:.2} ms; Krylov iteration bytes {:.1} MB, floor {:.2} ms, measured SpMV + LU \
              {:.2} ms ({:.1}x the floor)",
             np as f64 / step,

@@ -2,19 +2,20 @@
 //! uninterrupted one: the state includes the warm starts and the matrices the pressure
 //! preconditioner was factored from (its factorisation is rebuilt bit for bit on restore).
 //!
-//! Layout: magic `MNSCKPT3`, then little-endian fields in a fixed order; the scene as JSON.
+//! Layout: magic `MNSCKPT4`, then little-endian fields in a fixed order; the scene as JSON.
 
 use crate::scene::Scene;
 
 use super::linear_solver::SolveStats;
 use super::management::ManagementStats;
 use super::particles::{Particles, WallBc};
+use super::pressure::projection::SavedSolver;
 use super::simulation::{StepInfo, Totals};
 use super::sparse::Csr;
 use super::timestep::DtLimit;
 use super::{EngineError, Simulation};
 
-const MAGIC: &[u8; 8] = b"MNSCKPT3";
+const MAGIC: &[u8; 8] = b"MNSCKPT4";
 
 struct W(Vec<u8>);
 
@@ -153,15 +154,22 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
             .collect::<Vec<_>>()
             .into_iter(),
     );
-    for (fact, count) in sim.solver_state() {
-        w.u64(count as u64);
-        match fact {
+    for state in sim.solver_state() {
+        w.u64(state.factorisations as u64);
+        match state.factored {
             Some(m) => {
                 w.u64(1);
                 w.u64(m.n as u64);
                 w.f64s(m.row_ptr.iter().map(|&x| x as f64));
                 w.f64s(m.col.iter().map(|&x| x as f64));
                 w.f64s(m.val.iter().copied());
+            }
+            None => w.u64(0),
+        }
+        match state.order {
+            Some(o) => {
+                w.u64(1);
+                w.f64s(o.iter().map(|&x| x as f64));
             }
             None => w.u64(0),
         }
@@ -275,7 +283,7 @@ pub fn restore_with_limits(
         projection_retries: r.u64()?,
     };
     sim.history = pairs(r.f64s()?);
-    let mut read_solver = || -> Result<(Option<Csr>, usize), EngineError> {
+    let mut read_solver = || -> Result<SavedSolver, EngineError> {
         let count = r.u64()? as usize;
         let factored = if r.u64()? == 1 {
             let n = r.u64()? as usize;
@@ -300,7 +308,28 @@ pub fn restore_with_limits(
         } else {
             None
         };
-        Ok((factored, count))
+        // The LU's column order: a permutation of the factored matrix's unknowns.
+        let order = if r.u64()? == 1 {
+            let o: Vec<usize> = r.f64s()?.into_iter().map(|x| x as usize).collect();
+            let n = factored.as_ref().map_or(0, |m| m.n);
+            let mut seen = vec![false; n];
+            if o.len() != n
+                || o.iter()
+                    .any(|&j| j >= n || std::mem::replace(&mut seen[j], true))
+            {
+                return Err(EngineError::Checkpoint(
+                    "inconsistent preconditioner column order".into(),
+                ));
+            }
+            Some(o)
+        } else {
+            None
+        };
+        Ok(SavedSolver {
+            factored,
+            order,
+            factorisations: count,
+        })
     };
     let first = read_solver()?;
     let second = read_solver()?;

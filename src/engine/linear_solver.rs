@@ -3,6 +3,7 @@
 //! so an earlier step's factorisation stays a good preconditioner: METHOD.md 5c) and refreshes it
 //! when the iteration count grows.
 
+use super::domain::Vec2;
 use super::sparse::{axpy, dot, norm, Csr};
 
 /// Linear-solver failures.
@@ -148,42 +149,204 @@ impl Preconditioner for Ilu0 {
     }
 }
 
+enum Factor {
+    Colamd(faer::sparse::linalg::solvers::Lu<usize, f64>),
+    Supernodal {
+        lu: faer::sparse::linalg::lu::supernodal::SupernodalLu<usize, f64>,
+        row_fwd: Vec<usize>,
+        row_inv: Vec<usize>,
+        col_fwd: Vec<usize>,
+        col_inv: Vec<usize>,
+    },
+}
+
 /// A complete sparse LU (faer, partial pivoting): exact for the matrix it was built from, a
 /// strong preconditioner for the slightly different matrices of the following steps.
 pub struct SparseLu {
-    lu: faer::sparse::linalg::solvers::Lu<usize, f64>,
+    factor: Factor,
     n: usize,
 }
 
 impl SparseLu {
-    /// Factor A.
+    /// Factor A, columns ordered by faer's COLAMD.
     pub fn new(a: &Csr) -> Result<Self, SolverError> {
-        use faer::sparse::{SparseColMat, Triplet};
-        let mut trip = Vec::with_capacity(a.nnz());
-        for i in 0..a.n {
-            for k in a.row_ptr[i]..a.row_ptr[i + 1] {
-                trip.push(Triplet::new(i, a.col[k] as usize, a.val[k]));
-            }
-        }
-        let m = SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip)
-            .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;
+        let m = faer_matrix(a)?;
         // Sequential by construction (faer is built without its rayon feature): a parallel
         // factorisation is split by the pool's thread count, so its round-off (and, through a
         // near-singular solve, a chaotic run) would depend on it (issue #8 note, session 13).
-        // Measured at 1e5 (session 14): setup LU 92-102 s sequential, 100-137 s parallel before.
         let lu = m
             .sp_lu()
             .map_err(|e| SolverError::Factorisation(format!("{e:?}")))?;
-        Ok(Self { lu, n: a.n })
+        Ok(Self {
+            factor: Factor::Colamd(lu),
+            n: a.n,
+        })
     }
+
+    /// Factor A with the given column order (position k holds column `order[k]`; a
+    /// permutation of 0..n, e.g. from [`super::ordering::nested_dissection`]).
+    pub fn with_order(a: &Csr, order: &[usize]) -> Result<Self, SolverError> {
+        let mut seen = vec![false; a.n];
+        if order.len() != a.n
+            || order
+                .iter()
+                .any(|&j| j >= a.n || std::mem::replace(&mut seen[j], true))
+        {
+            return Err(SolverError::Factorisation(format!(
+                "the column order is not a permutation of 0..{}",
+                a.n
+            )));
+        }
+        let m = faer_matrix(a)?;
+        Ok(Self {
+            factor: supernodal_lu(a, m, order.to_vec())?,
+            n: a.n,
+        })
+    }
+}
+
+/// A as a faer column-major matrix.
+fn faer_matrix(a: &Csr) -> Result<faer::sparse::SparseColMat<usize, f64>, SolverError> {
+    use faer::sparse::{SparseColMat, Triplet};
+    let mut trip = Vec::with_capacity(a.nnz());
+    for i in 0..a.n {
+        for k in a.row_ptr[i]..a.row_ptr[i + 1] {
+            trip.push(Triplet::new(i, a.col[k] as usize, a.val[k]));
+        }
+    }
+    SparseColMat::<usize, f64>::try_new_from_triplets(a.n, a.n, &trip)
+        .map_err(|e| SolverError::Factorisation(format!("{e:?}")))
+}
+
+/// The supernodal LU of faer with our own column ordering (faer's `sp_lu` always orders by
+/// COLAMD): the same steps as faer's symbolic LU (column elimination tree of A^T A, its
+/// post-order and column counts, the supernodal structure), then the numeric factorisation.
+fn supernodal_lu(
+    a: &Csr,
+    m: faer::sparse::SparseColMat<usize, f64>,
+    col_fwd: Vec<usize>,
+) -> Result<Factor, SolverError> {
+    use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
+    use faer::perm::PermRef;
+    use faer::sparse::linalg::lu::supernodal as slu;
+    use faer::sparse::linalg::qr;
+    use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+    let fail = |e: &dyn std::fmt::Debug| SolverError::Factorisation(format!("{e:?}"));
+    let n = a.n;
+    let mut col_inv = vec![0usize; n];
+    for (k, &j) in col_fwd.iter().enumerate() {
+        col_inv[j] = k;
+    }
+    // A^T in column-major form is A's rows: the CSR arrays as they are (columns sorted).
+    let at_sym = SymbolicSparseColMat::<usize>::new_checked(
+        n,
+        n,
+        a.row_ptr.clone(),
+        None,
+        a.col.iter().map(|&c| c as usize).collect(),
+    );
+    let at = SparseColMat::<usize, f64>::new(at_sym, a.val.clone());
+    let perm = PermRef::new_checked(&col_fwd, &col_inv, n);
+    let req = StackReq::any_of(&[
+        qr::col_etree_scratch::<usize>(n, n),
+        qr::postorder_scratch::<usize>(n),
+        qr::column_counts_aat_scratch::<usize>(n, n),
+        slu::factorize_supernodal_symbolic_lu_scratch::<usize>(n, n),
+    ]);
+    let mut mem = MemBuffer::try_new(req).map_err(|e| fail(&e))?;
+    let stack = MemStack::new(&mut mem);
+    let mut etree = vec![0usize; n];
+    let mut post = vec![0usize; n];
+    let mut col_counts = vec![0usize; n];
+    let mut min_row = vec![0usize; n];
+    let et = qr::col_etree::<usize>(m.symbolic(), Some(perm), &mut etree, stack);
+    qr::postorder(&mut post, et, stack);
+    qr::column_counts_ata(
+        &mut col_counts,
+        &mut min_row,
+        at.symbolic(),
+        Some(perm),
+        et,
+        &post,
+        stack,
+    );
+    let symbolic = slu::factorize_supernodal_symbolic_lu::<usize>(
+        m.symbolic(),
+        Some(perm),
+        &min_row,
+        et,
+        &col_counts,
+        stack,
+        Default::default(),
+    )
+    .map_err(|e| fail(&e))?;
+    drop(mem);
+    let mut mem = MemBuffer::try_new(slu::factorize_supernodal_numeric_lu_scratch::<usize, f64>(
+        &symbolic,
+        Default::default(),
+    ))
+    .map_err(|e| fail(&e))?;
+    let stack = MemStack::new(&mut mem);
+    let mut lu = slu::SupernodalLu::<usize, f64>::new();
+    let (mut row_fwd, mut row_inv) = (vec![0usize; n], vec![0usize; n]);
+    slu::factorize_supernodal_numeric_lu(
+        &mut row_fwd,
+        &mut row_inv,
+        &mut lu,
+        m.as_ref(),
+        at.as_ref(),
+        perm,
+        &symbolic,
+        faer::Par::Seq,
+        stack,
+        Default::default(),
+    )
+    .map_err(|e| fail(&e))?;
+    Ok(Factor::Supernodal {
+        lu,
+        row_fwd,
+        row_inv,
+        col_fwd,
+        col_inv,
+    })
 }
 
 impl Preconditioner for SparseLu {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
-        use faer::linalg::solvers::Solve;
         z.copy_from_slice(r);
         let mat = faer::MatMut::from_column_major_slice_mut(z, self.n, 1);
-        self.lu.solve_in_place(mat);
+        match &self.factor {
+            Factor::Colamd(lu) => {
+                use faer::linalg::solvers::Solve;
+                lu.solve_in_place(mat);
+            }
+            Factor::Supernodal {
+                lu,
+                row_fwd,
+                row_inv,
+                col_fwd,
+                col_inv,
+            } => {
+                use faer::dyn_stack::{MemBuffer, MemStack};
+                use faer::perm::PermRef;
+                use faer::sparse::linalg::lu::supernodal as slu;
+                let n = self.n;
+                let mut mem = MemBuffer::new(slu::solve_in_place_scratch::<usize, f64>(
+                    n,
+                    1,
+                    faer::Par::Seq,
+                ));
+                let stack = MemStack::new(&mut mem);
+                lu.solve_in_place_with_conj(
+                    PermRef::new_checked(row_fwd, row_inv, n),
+                    PermRef::new_checked(col_fwd, col_inv, n),
+                    faer::Conj::No,
+                    mat,
+                    faer::Par::Seq,
+                    stack,
+                );
+            }
+        }
     }
 }
 
@@ -396,6 +559,15 @@ pub fn bicgstab(
 /// Relative diagonal shift of the kept LU (see [`SystemSolver::refactor`]).
 const LU_SHIFT: f64 = 1e-8;
 
+/// Systems with at least this many unknowns order their LU by nested dissection of the
+/// particles, smaller ones by COLAMD. Measured on the static drop's compatible pressure system
+/// (density ratio 1000, one thread; PERFORMANCE.md, session 15): at 1e4 unknowns the factorisation
+/// takes 1.7 s with COLAMD and 0.6 s with nested dissection, but the COLAMD factors apply 5-10 %
+/// faster, and most runs of that size factor once and apply a few thousand times; at 4e4 it is
+/// 11.3 s and 1.7 GB of growth against 4.4 s and 0.75 GB, at 1e5 63.6 s against 34.3 s for the
+/// setup factorisation and a peak of 12.2 against 7.4 GB, with the same apply time.
+pub const NESTED_DISSECTION_MIN: usize = 20_000;
+
 /// Which preconditioner a system keeps.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum PcKind {
@@ -412,6 +584,9 @@ pub struct SystemSolver {
     pc: Option<Box<dyn Preconditioner>>,
     /// The matrix the kept preconditioner was built from.
     pub factored: Option<Csr>,
+    /// The column order of the kept LU (nested dissection of the particles at the time it was
+    /// built; None: COLAMD, when no points were given).
+    pub order: Option<Vec<usize>>,
     /// Relative tolerance.
     pub tol: f64,
     /// Rebuild the LU when a solve needs more than this many iterations.
@@ -429,6 +604,7 @@ impl SystemSolver {
             kind,
             pc: None,
             factored: None,
+            order: None,
             tol,
             refactor_after: 25,
             factorisations: 0,
@@ -436,21 +612,33 @@ impl SystemSolver {
         }
     }
 
-    /// Rebuild the kept preconditioner from `a`.
+    /// Rebuild the kept preconditioner from `a`; an LU's columns are ordered by nested
+    /// dissection of `points` (the particles, in the unknowns' order) when given, else by COLAMD.
     ///
     /// The LU is taken of A - eps |a_ii| I on rows with a negative diagonal (the fluid rows of a
     /// pressure operator): on a symmetric lattice the compatible operator D G has exact null
     /// modes besides the constants (checkerboards, invisible to G), so A itself is singular
     /// although the system is consistent. The shifted factorisation is regular and, used as a
     /// preconditioner, leaves the converged solution exact for A.
-    pub fn refactor(&mut self, a: &Csr) -> Result<(), SolverError> {
+    pub fn refactor(&mut self, a: &Csr, points: Option<&[Vec2]>) -> Result<(), SolverError> {
+        let order = points
+            .filter(|_| a.n >= NESTED_DISSECTION_MIN)
+            .map(|p| super::ordering::nested_dissection(a, p));
+        self.refactor_with_order(a, order)
+    }
+
+    fn refactor_with_order(
+        &mut self,
+        a: &Csr,
+        order: Option<Vec<usize>>,
+    ) -> Result<(), SolverError> {
         let t0 = std::time::Instant::now();
-        let r = self.refactor_inner(a);
+        let r = self.refactor_inner(a, order);
         self.factor_seconds += t0.elapsed().as_secs_f64();
         r
     }
 
-    fn refactor_inner(&mut self, a: &Csr) -> Result<(), SolverError> {
+    fn refactor_inner(&mut self, a: &Csr, order: Option<Vec<usize>>) -> Result<(), SolverError> {
         match self.kind {
             PcKind::Lu => {
                 let mut shifted = a.clone();
@@ -461,8 +649,13 @@ impl SystemSolver {
                         }
                     }
                 }
-                self.pc = Some(Box::new(SparseLu::new(&shifted)?));
+                let lu = match &order {
+                    Some(o) => SparseLu::with_order(&shifted, o)?,
+                    None => SparseLu::new(&shifted)?,
+                };
+                self.pc = Some(Box::new(lu));
                 self.factored = Some(a.clone());
+                self.order = order;
             }
             PcKind::Ilu0 => {
                 self.pc = Some(Box::new(Ilu0::new(a)?));
@@ -472,26 +665,29 @@ impl SystemSolver {
         Ok(())
     }
 
-    /// Restore the preconditioner from a saved matrix (checkpoint restore).
+    /// Restore the preconditioner from a saved matrix and column order (checkpoint restore).
     pub fn restore(
         &mut self,
         factored: Option<Csr>,
+        order: Option<Vec<usize>>,
         factorisations: usize,
     ) -> Result<(), SolverError> {
         if let Some(m) = factored {
-            self.refactor(&m)?;
+            self.refactor_with_order(&m, order)?;
         }
         self.factorisations = factorisations;
         Ok(())
     }
 
-    /// Solve A x = b from the warm start in x; `atol` is an absolute residual floor (see [`gmres`]).
+    /// Solve A x = b from the warm start in x; `atol` is an absolute residual floor (see [`gmres`]);
+    /// `points` order a new LU's columns (see [`Self::refactor`]).
     pub fn solve(
         &mut self,
         a: &Csr,
         b: &[f64],
         x: &mut [f64],
         atol: f64,
+        points: Option<&[Vec2]>,
     ) -> Result<SolveStats, SolverError> {
         match self.kind {
             PcKind::Ilu0 => {
@@ -513,7 +709,7 @@ impl SystemSolver {
             PcKind::Lu => {
                 let mut refactored = false;
                 if self.pc.is_none() || self.factored.as_ref().map(|m| m.n) != Some(a.n) {
-                    self.refactor(a)?;
+                    self.refactor(a, points)?;
                     refactored = true;
                 }
                 let x0 = x.to_vec();
@@ -528,7 +724,7 @@ impl SystemSolver {
                         Ok(s)
                     }
                     Err(_) if !refactored => {
-                        self.refactor(a)?;
+                        self.refactor(a, points)?;
                         x.copy_from_slice(&x0);
                         let pc = self.pc.as_deref().expect("preconditioner built above");
                         let mut s = gmres(a, b, x, pc, 30, self.tol, atol, 200)?;

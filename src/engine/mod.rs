@@ -10,6 +10,7 @@ pub mod least_squares;
 pub mod linear_solver;
 pub mod management;
 pub mod neighbours;
+pub mod ordering;
 pub mod particles;
 pub mod poisson;
 pub mod pressure;

@@ -74,6 +74,6 @@ pub fn solve(
     });
     let mut solver = SystemSolver::new(PcKind::Lu, 1e-12);
     let mut u = vec![0.0; n];
-    let stats = solver.solve(&mat, &rhs, &mut u, 0.0)?;
+    let stats = solver.solve(&mat, &rhs, &mut u, 0.0, Some(x))?;
     Ok((u, stats))
 }

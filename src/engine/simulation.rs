@@ -1003,15 +1003,16 @@ impl Simulation {
     }
 
     /// Internal parts for checkpointing: per pressure system (the body-force or only one, then
-    /// the velocity part's), the matrix its LU was built from and its factorisation count.
-    pub(crate) fn solver_state(&self) -> [(Option<&Csr>, usize); 2] {
+    /// the velocity part's), the matrix its LU was built from, that LU's column order and the
+    /// factorisation count.
+    pub(crate) fn solver_state(&self) -> [crate::engine::pressure::projection::SolverState<'_>; 2] {
         self.projection.solver_state()
     }
 
     /// Restore solver state from a checkpoint (in the order of [`Self::solver_state`]).
     pub(crate) fn restore_solver(
         &mut self,
-        state: [(Option<Csr>, usize); 2],
+        state: [crate::engine::pressure::projection::SavedSolver; 2],
     ) -> Result<(), EngineError> {
         self.projection
             .restore(state)

@@ -162,7 +162,7 @@ impl Viscous {
             } else {
                 self.x.extend(parts.v.iter().map(|v| v[c]));
             }
-            stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0)?;
+            stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0, None)?;
             for ((vs, xi), v) in vstar.iter_mut().zip(&self.x).zip(&parts.v) {
                 vs[c] = if inp.incremental { v[c] + *xi } else { *xi };
             }

@@ -1,6 +1,7 @@
 //! A restored run continues exactly as the uninterrupted one.
 
 use meniscus::engine::checkpoint::{restore, save};
+use meniscus::engine::linear_solver::NESTED_DISSECTION_MIN;
 use meniscus::Simulation;
 
 use super::support::preset;
@@ -58,4 +59,15 @@ fn corrupt_checkpoints_are_refused() {
     let mut bad = bytes.clone();
     bad[0] = b'X';
     assert!(restore(&bad).is_err());
+}
+
+#[test]
+fn checkpoint_restore_is_exact_with_nested_dissection_lus() {
+    // A system this large orders its LUs by nested dissection of the particles at the time of
+    // the factorisation; the checkpoint carries that order, so the restored LU is the same.
+    let scene = preset("static-drop", &[("resolution", "36")]);
+    let sim = Simulation::new(&scene).unwrap();
+    assert!(sim.pressure_system().0.n >= NESTED_DISSECTION_MIN);
+    drop(sim);
+    check(scene, 1, 1);
 }

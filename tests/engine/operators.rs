@@ -180,3 +180,26 @@ fn particle_management_merges_pairs_and_fills_holes() {
         assert!((parts.v[i][0] - lin(p)).abs() < 1e-9);
     }
 }
+
+#[test]
+fn a_nested_dissection_lu_solves_the_pressure_system_as_colamd_does() {
+    use meniscus::engine::linear_solver::{gmres, SparseLu};
+    use meniscus::engine::ordering::nested_dissection;
+    let scene = super::support::preset("static-drop", &[("resolution", "12")]);
+    let sim = meniscus::Simulation::new(&scene).unwrap();
+    let (a, b) = sim.pressure_system();
+    let order = nested_dissection(a, &sim.parts.x);
+    let nd = SparseLu::with_order(a, &order).unwrap();
+    let colamd = SparseLu::new(a).unwrap();
+    for lu in [&nd, &colamd] {
+        let mut x = vec![0.0; a.n];
+        let s = gmres(a, b, &mut x, lu, 30, 1e-12, 0.0, 50).unwrap();
+        // An exact factorisation of the matrix itself: one iteration (measured: 1 for both).
+        assert!(s.iterations <= 1 && s.residual < 1e-12, "{s:?}");
+    }
+    // An order that is not a permutation is refused, not factored.
+    let mut bad = order.clone();
+    bad[0] = bad[1];
+    assert!(SparseLu::with_order(a, &bad).is_err());
+    assert!(SparseLu::with_order(a, &order[1..]).is_err());
+}

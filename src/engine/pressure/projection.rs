@@ -30,6 +30,29 @@ pub fn next_stabilisation(tau: f64) -> Option<f64> {
     }
 }
 
+/// What a kept solver holds (checkpoints): the matrix its LU was built from, that LU's column
+/// order, and the factorisation count.
+#[derive(Debug, Clone, Copy)]
+pub struct SolverState<'a> {
+    /// The matrix the kept LU was factored from.
+    pub factored: Option<&'a Csr>,
+    /// Its column order (None: COLAMD).
+    pub order: Option<&'a [usize]>,
+    /// Factorisations so far.
+    pub factorisations: usize,
+}
+
+/// A [`SolverState`] read back from a checkpoint.
+#[derive(Debug, Clone, Default)]
+pub struct SavedSolver {
+    /// The matrix the kept LU was factored from.
+    pub factored: Option<Csr>,
+    /// Its column order (None: COLAMD).
+    pub order: Option<Vec<usize>>,
+    /// Factorisations so far.
+    pub factorisations: usize,
+}
+
 /// What a step's solve did.
 #[derive(Debug, Clone, Copy, Default)]
 pub struct Solved {
@@ -126,16 +149,23 @@ impl Projection {
 
     /// Per system (the whole or body-force one, then the velocity part's): the matrix its LU
     /// was built from and its factorisation count (checkpoints).
-    pub fn solver_state(&self) -> [(Option<&Csr>, usize); 2] {
-        [&self.solver, &self.velocity_solver].map(|s| (s.factored.as_ref(), s.factorisations))
+    pub fn solver_state(&self) -> [SolverState<'_>; 2] {
+        [&self.solver, &self.velocity_solver].map(|s| SolverState {
+            factored: s.factored.as_ref(),
+            order: s.order.as_deref(),
+            factorisations: s.factorisations,
+        })
     }
 
     /// Restore the solvers' state (in the order of [`Self::solver_state`]).
-    pub fn restore(&mut self, state: [(Option<Csr>, usize); 2]) -> Result<(), SolverError> {
-        let [(a, na), (b, nb)] = state;
+    pub fn restore(&mut self, state: [SavedSolver; 2]) -> Result<(), SolverError> {
+        let [a, b] = state;
         self.solver
-            .restore(a, na)
-            .and_then(|_| self.velocity_solver.restore(b, nb))
+            .restore(a.factored, a.order, a.factorisations)
+            .and_then(|_| {
+                self.velocity_solver
+                    .restore(b.factored, b.order, b.factorisations)
+            })
     }
 
     /// The whole system solved once from zero (the initial pressure; no split, no guard).
@@ -145,7 +175,8 @@ impl Projection {
         let atol = self.solver.tol * rhs_scale(inp);
         self.sol.clear();
         self.sol.resize(n + 1, 0.0);
-        self.solver.solve(&self.a, &self.b, &mut self.sol, atol)
+        self.solver
+            .solve(&self.a, &self.b, &mut self.sol, atol, Some(&inp.parts.x))
     }
 
     /// The pressure of a step, starting from `p0` and the gauge `lambda0` (the last step's).
@@ -170,7 +201,9 @@ impl Projection {
         self.sol.push(lambda0);
         let Some(tau) = self.tau else {
             self.assembly_seconds += t0.elapsed().as_secs_f64();
-            let stats = self.solver.solve(&self.a, &self.b, &mut self.sol, atol)?;
+            let stats =
+                self.solver
+                    .solve(&self.a, &self.b, &mut self.sol, atol, Some(&inp.parts.x))?;
             return Ok(Solved { stats, retries: 0 });
         };
         force_rhs(inp, force_velocity, &mut self.b_force);
@@ -183,10 +216,15 @@ impl Projection {
             &self.b_velocity,
             &mut self.sol_velocity,
             atol,
+            Some(&inp.parts.x),
         )?;
-        let sf = self
-            .solver
-            .solve(&self.a, &self.b_force, &mut self.sol, atol)?;
+        let sf = self.solver.solve(
+            &self.a,
+            &self.b_force,
+            &mut self.sol,
+            atol,
+            Some(&inp.parts.x),
+        )?;
         for (p, q) in self.sol.iter_mut().zip(&self.sol_velocity) {
             *p += q;
         }
@@ -294,7 +332,13 @@ impl Projection {
         let old = std::mem::take(&mut self.sol_velocity);
         self.sol_velocity.resize(n + 1, 0.0);
         let mut solver = SystemSolver::new(PcKind::Lu, self.solver.tol);
-        let sv = solver.solve(&self.a_stab, &self.b_velocity, &mut self.sol_velocity, atol)?;
+        let sv = solver.solve(
+            &self.a_stab,
+            &self.b_velocity,
+            &mut self.sol_velocity,
+            atol,
+            Some(&inp.parts.x),
+        )?;
         for ((p, q), o) in self.sol.iter_mut().zip(&self.sol_velocity).zip(&old) {
             *p += q - o;
         }
