@@ -117,7 +117,7 @@ pub fn poiseuille(sim: &Simulation) -> CaseValues {
 /// velocities onto u = -cos kx sin ky, v = sin kx cos ky at the particle positions), and the
 /// decay rate from a least-squares fit of ln A over all records so far, against 2 nu k^2.
 pub fn taylor_green(sim: &mut Simulation) -> CaseValues {
-    let scene = sim.scene().clone();
+    let scene = sim.scene();
     let nu = scene.phases[0].viscosity / scene.phases[0].density;
     let l = sim.domain.extent()[0];
     let k = 2.0 * PI / l;
@@ -226,13 +226,10 @@ pub fn square_drop(sim: &Simulation, r: &Record) -> CaseValues {
 /// events by several per cent (R/dx 8: period +6.0 % from it, +19.0 % from the interface;
 /// its errors did not fall with resolution, the interface's do).
 pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
-    let scene = sim.scene().clone();
-    let reg = scene.regions.iter().find(|r| {
-        matches!(
-            r.shape,
-            crate::scene::Shape::Circle { .. } | crate::scene::Shape::Ellipse { .. }
-        )
-    });
+    // The scene's numbers are read first (the scene is borrowed from `sim`, which the
+    // interface measurement below needs mutably).
+    let scene = sim.scene();
+    let reg = drop_region(scene);
     let (radius, rho_i) = match reg {
         Some(reg) => {
             let rad = match &reg.shape {
@@ -265,16 +262,36 @@ pub fn oscillating_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     // The scene's own exact period: the viscous two-fluid mode, times the inertia the walls of a
     // closed square box centred on the drop add (normal_modes; each a small correction of the
     // other's, combined as a product).
-    let constants = sim.case_constants.get_or_insert_with(|| {
-        oscillating_constants(&scene, reg, radius, rho_i, rho_o, sigma, period_exact)
-    });
-    for &(k, v) in constants.iter() {
+    if sim.case_constants.is_none() {
+        let scene = sim.scene();
+        let c = oscillating_constants(
+            scene,
+            drop_region(scene),
+            radius,
+            rho_i,
+            rho_o,
+            sigma,
+            period_exact,
+        );
+        sim.case_constants = Some(c);
+    }
+    for &(k, v) in sim.case_constants.iter().flatten() {
         cv.analytic.push(k, v);
         if k == "period_viscous_box" {
             cv.errors.push(k, period / v - 1.0);
         }
     }
     cv
+}
+
+/// The drop of an oscillating-drop scene: its first circle or ellipse region.
+fn drop_region(scene: &crate::scene::Scene) -> Option<&crate::scene::Region> {
+    scene.regions.iter().find(|r| {
+        matches!(
+            r.shape,
+            crate::scene::Shape::Circle { .. } | crate::scene::Shape::Ellipse { .. }
+        )
+    })
 }
 
 /// The oscillating drop's exact values that depend on the scene alone: `period_viscous` and
@@ -431,7 +448,7 @@ pub fn period_from_extrema(h: &[[f64; 2]]) -> f64 {
 /// (rho_h + rho_l)) (NaN when the mode is stable: then `amplitude_growth` = max a / a0 - 1 is
 /// what to watch).
 pub fn rayleigh_taylor(sim: &mut Simulation) -> CaseValues {
-    let scene = sim.scene().clone();
+    let scene = sim.scene();
     let (level, a0, lambda) = scene
         .regions
         .iter()

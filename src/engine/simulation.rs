@@ -190,9 +190,15 @@ pub struct Simulation {
 }
 
 impl Simulation {
-    /// Build the initial state of a validated scene.
+    /// Build the initial state of a scene, validated against the default limits.
     pub fn new(scene: &Scene) -> Result<Self, EngineError> {
-        crate::scene::validate_scene(scene, &crate::scene::Limits::default())?;
+        Self::with_limits(scene, &crate::scene::Limits::default())
+    }
+
+    /// Build the initial state of a scene, validated against `limits` (the service's
+    /// configured particle and output caps, which may exceed the defaults).
+    pub fn with_limits(scene: &Scene, limits: &crate::scene::Limits) -> Result<Self, EngineError> {
+        crate::scene::validate_scene(scene, limits)?;
         let parts = initial_particles(scene);
         let mut sim = Self::with_particles(scene, parts);
         if sim.gravity.is_some() || sim.sigma.is_some() {

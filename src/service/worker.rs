@@ -390,8 +390,11 @@ fn run_job(ctx: &WorkerCtx, wid: &str, job: JobRecord) {
     };
     // Resume from the checkpoint when there is one.
     let mut resumed = None;
+    // The service's own limits (they may exceed the engine's defaults): the scene was
+    // accepted against them at submission.
+    let limits = ctx.config.scene_limits();
     let restored = match ctx.files.checkpoint(id) {
-        Ok(Some(bytes)) => match checkpoint::restore(&bytes) {
+        Ok(Some(bytes)) => match checkpoint::restore_with_limits(&bytes, &limits) {
             Ok(sim) => {
                 resumed = Some(sim.step);
                 Some(sim)
@@ -409,7 +412,9 @@ fn run_job(ctx: &WorkerCtx, wid: &str, job: JobRecord) {
     };
     let built = match restored {
         Some(sim) => Ok(Ok(sim)),
-        None => std::panic::catch_unwind(AssertUnwindSafe(|| Simulation::new(&scene))),
+        None => std::panic::catch_unwind(AssertUnwindSafe(|| {
+            Simulation::with_limits(&scene, &limits)
+        })),
     };
     let mut sim = match built {
         Ok(Ok(sim)) => sim,

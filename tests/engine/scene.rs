@@ -162,3 +162,21 @@ fn sessile_preset_box_holds_the_puddle_under_gravity() {
         );
     }
 }
+
+#[test]
+fn a_simulation_is_validated_against_the_limits_it_is_given() {
+    // 2e5 output records: over the engine's default cap (1e5), under a service's configured
+    // 3e5. The service's worker builds with its own limits, so a scene it accepted at
+    // submission is not refused again by the defaults.
+    let mut scene = Scene::from_value(base()).unwrap();
+    scene.output.interval = Some(scene.time.end / 2e5);
+    let e = meniscus::Simulation::new(&scene)
+        .err()
+        .expect("refused under the default limits");
+    assert!(e.to_string().contains("output.interval"), "{e}");
+    let limits = Limits {
+        max_outputs: 300_000,
+        ..Limits::default()
+    };
+    assert!(meniscus::Simulation::with_limits(&scene, &limits).is_ok());
+}
