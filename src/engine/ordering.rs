@@ -7,8 +7,9 @@
 //! at the median of its longest extent; the separator is the second half's unknowns within two
 //! edges of the first half, so no row of A^T A couples the two halves. The halves are ordered first
 //! (recursively), the separator last. For the compatible pressure operator (rows of reach 2h, ~91
-//! entries) the LU factors are 24 % smaller than with faer's COLAMD and their symbolic analysis
-//! costs a few tree sweeps instead of COLAMD's minimum-degree search (PERFORMANCE.md, session 15).
+//! entries) the LU factors hold 24 % fewer nonzeros than with COLAMD (counted with SuperLU), the
+//! faer factorisation takes half the time and 40-55 % less memory, and the symbolic analysis costs
+//! a few tree sweeps instead of COLAMD's minimum-degree search (PERFORMANCE.md, session 15).
 //! Unknowns without a point (the gauge border of the pressure system) are ordered last. The
 //! order depends on the points and the pattern only (deterministic, thread-independent).
 
