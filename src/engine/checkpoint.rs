@@ -312,11 +312,7 @@ pub fn restore_with_limits(
         let order = if r.u64()? == 1 {
             let o: Vec<usize> = r.f64s()?.into_iter().map(|x| x as usize).collect();
             let n = factored.as_ref().map_or(0, |m| m.n);
-            let mut seen = vec![false; n];
-            if o.len() != n
-                || o.iter()
-                    .any(|&j| j >= n || std::mem::replace(&mut seen[j], true))
-            {
+            if !super::ordering::is_permutation(&o, n) {
                 return Err(EngineError::Checkpoint(
                     "inconsistent preconditioner column order".into(),
                 ));

@@ -186,12 +186,7 @@ impl SparseLu {
     /// Factor A with the given column order (position k holds column `order[k]`; a
     /// permutation of 0..n, e.g. from [`super::ordering::nested_dissection`]).
     pub fn with_order(a: &Csr, order: &[usize]) -> Result<Self, SolverError> {
-        let mut seen = vec![false; a.n];
-        if order.len() != a.n
-            || order
-                .iter()
-                .any(|&j| j >= a.n || std::mem::replace(&mut seen[j], true))
-        {
+        if !super::ordering::is_permutation(order, a.n) {
             return Err(SolverError::Factorisation(format!(
                 "the column order is not a permutation of 0..{}",
                 a.n

@@ -80,6 +80,15 @@ impl Graph {
     }
 }
 
+/// True when `order` holds each of 0..n exactly once.
+pub fn is_permutation(order: &[usize], n: usize) -> bool {
+    let mut seen = vec![false; n];
+    order.len() == n
+        && order
+            .iter()
+            .all(|&j| j < n && !std::mem::replace(&mut seen[j], true))
+}
+
 /// The column order for the LU of `a` (position k holds original column `order[k]`): nested
 /// dissection of the unknowns `0..points.len()` by their points, then the rest in index order.
 pub fn nested_dissection<const D: usize>(a: &Csr, points: &[[f64; D]]) -> Vec<usize> {

@@ -196,14 +196,16 @@ impl Projection {
         let n = inp.parts.len();
         assemble_bordered(self.eq.as_ref(), inp, &mut self.a, &mut self.b);
         let atol = self.solver.tol * rhs_scale(inp);
+        // The particles order a new LU's columns (nested dissection, large systems).
+        let points = Some(inp.parts.x.as_slice());
         self.sol.clear();
         self.sol.extend_from_slice(p0);
         self.sol.push(lambda0);
         let Some(tau) = self.tau else {
             self.assembly_seconds += t0.elapsed().as_secs_f64();
-            let stats =
-                self.solver
-                    .solve(&self.a, &self.b, &mut self.sol, atol, Some(&inp.parts.x))?;
+            let stats = self
+                .solver
+                .solve(&self.a, &self.b, &mut self.sol, atol, points)?;
             return Ok(Solved { stats, retries: 0 });
         };
         force_rhs(inp, force_velocity, &mut self.b_force);
@@ -216,15 +218,11 @@ impl Projection {
             &self.b_velocity,
             &mut self.sol_velocity,
             atol,
-            Some(&inp.parts.x),
+            points,
         )?;
-        let sf = self.solver.solve(
-            &self.a,
-            &self.b_force,
-            &mut self.sol,
-            atol,
-            Some(&inp.parts.x),
-        )?;
+        let sf = self
+            .solver
+            .solve(&self.a, &self.b_force, &mut self.sol, atol, points)?;
         for (p, q) in self.sol.iter_mut().zip(&self.sol_velocity) {
             *p += q;
         }
