@@ -14,7 +14,7 @@ use std::time::{Duration, Instant};
 use criterion::{criterion_group, criterion_main, BenchmarkId, Criterion, Throughput};
 
 use meniscus::engine::least_squares::Stencils;
-use meniscus::engine::linear_solver::{Preconditioner, SparseLu};
+use meniscus::engine::linear_solver::{Precision, Preconditioner, SparseLu};
 use meniscus::engine::neighbours::Neighbours;
 use meniscus::engine::ordering::nested_dissection;
 use meniscus::engine::sparse::Csr;
@@ -105,7 +105,7 @@ fn report() {
         let rss_a = rss_kib();
         let t = Instant::now();
         let order = nested_dissection(&a, &sim.parts.x);
-        let lu = SparseLu::with_order(&a, &order);
+        let lu = SparseLu::with_order(&a, &order, Precision::Double);
         let factor = t.elapsed().as_secs_f64();
         let lu_kib = rss_kib() - rss_a;
         let (lu_apply, lu_bytes) = match &lu {
@@ -115,6 +115,15 @@ fn report() {
             ),
             Err(_) => (f64::NAN, f64::NAN),
         };
+        // The engine's choice above 2e4 unknowns: the same order, f32 factors.
+        let t = Instant::now();
+        let single = SparseLu::with_order(&a, &order, Precision::Single);
+        let factor_single = t.elapsed().as_secs_f64();
+        let apply_single = match &single {
+            Ok(lu) => best_of(5, || lu.apply(black_box(&b), &mut y)),
+            Err(_) => f64::NAN,
+        };
+        drop(single);
         // A GMRES iteration: one preconditioner application, one product, and about ten
         // vector sweeps (Gram-Schmidt against a short basis, norms, updates).
         let iter_bytes = spmv_bytes + lu_bytes + 10.0 * 8.0 * a.n as f64;
@@ -124,7 +133,8 @@ fn report() {
              after the first step; pressure matrix {} nnz ({:.0} per row, {:.0} B/particle); \
              SpMV {:.2} ms ({:.1} GB/s effective); LU factor {factor:.2} s with the nested-dissection \
              order (COLAMD: {factor_colamd:.2} s), factors ~{:.0} B/particle, \
-             LU apply {:.2} ms; Krylov iteration bytes {:.1} MB, floor {:.2} ms, measured SpMV + LU \
+             LU apply {:.2} ms (f32 factors: factor {factor_single:.2} s, apply \
+             {:.2} ms); Krylov iteration bytes {:.1} MB, floor {:.2} ms, measured SpMV + LU \
              {:.2} ms ({:.1}x the floor)",
             np as f64 / step,
             (rss1 - rss0) * 1024.0 / np as f64,
@@ -135,6 +145,7 @@ fn report() {
             spmv_bytes / spmv / 1e9,
             lu_bytes / np as f64,
             lu_apply * 1e3,
+            apply_single * 1e3,
             iter_bytes / 1e6,
             floor * 1e3,
             (spmv + lu_apply) * 1e3,

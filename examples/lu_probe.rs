@@ -1,15 +1,16 @@
 //! Ordering study (docs/PERFORMANCE.md, session 15): the bordered pressure system of a static
 //! drop (density ratio 1000, the system of the initial pressure) factored with faer's COLAMD
-//! order and with the engine's nested dissection of the particles: factorisation time, resident
-//! growth, the cost of one LU application, and the solve.
+//! order and with the engine's nested dissection of the particles (f64 factors, and f32 as the
+//! engine uses from 2e4 unknowns, session 16): factorisation time, resident growth, the cost of
+//! one LU application, and the solve.
 //!
-//! `cargo run --release --example lu_probe -- R [colamd|nested|both]` (R = R/dx; run one order
+//! `cargo run --release --example lu_probe -- R [colamd|nested|single|all]` (R = R/dx; run one
 //! per process for a clean resident figure). With `DUMP=DIR` it writes the matrix (`a.txt`:
 //! n, then `row col value` lines) and the particle positions (`x.txt`) for an offline study.
 use std::collections::BTreeMap;
 use std::time::Instant;
 
-use meniscus::engine::linear_solver::{gmres, Preconditioner, SparseLu};
+use meniscus::engine::linear_solver::{gmres, Precision, Preconditioner, SparseLu};
 use meniscus::engine::ordering::nested_dissection;
 use meniscus::scene::presets;
 use meniscus::Simulation;
@@ -43,7 +44,7 @@ fn dump(dir: &str, a: &meniscus::engine::sparse::Csr, x: &[[f64; 2]]) -> std::io
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let res: f64 = args.get(1).and_then(|s| s.parse().ok()).unwrap_or(25.0);
-    let which = args.get(2).cloned().unwrap_or_else(|| "both".into());
+    let which = args.get(2).cloned().unwrap_or_else(|| "all".into());
     let mut p = BTreeMap::new();
     p.insert("resolution".to_string(), serde_json::json!(res));
     p.insert("density_out".to_string(), serde_json::json!(0.001));
@@ -64,16 +65,18 @@ fn main() {
         a.nnz() as f64 / a.n as f64,
         rss_mib()
     );
-    for name in ["colamd", "nested"] {
-        if which != "both" && which != name {
+    for name in ["colamd", "nested", "single"] {
+        if which != "all" && which != name {
             continue;
         }
         let r0 = rss_mib();
         let t = Instant::now();
-        let lu = if name == "colamd" {
-            SparseLu::new(&a)
-        } else {
-            SparseLu::with_order(&a, &nested_dissection(&a, &points))
+        let lu = match name {
+            "colamd" => SparseLu::new(&a),
+            "nested" => {
+                SparseLu::with_order(&a, &nested_dissection(&a, &points), Precision::Double)
+            }
+            _ => SparseLu::with_order(&a, &nested_dissection(&a, &points), Precision::Single),
         }
         .expect("factorisation");
         let factor = t.elapsed().as_secs_f64();

@@ -2,11 +2,12 @@
 //! uninterrupted one: the state includes the warm starts and the matrices the pressure
 //! preconditioner was factored from (its factorisation is rebuilt bit for bit on restore).
 //!
-//! Layout: magic `MNSCKPT4`, then little-endian fields in a fixed order; the scene as JSON.
+//! Layout: magic `MNSCKPT5`, then little-endian fields in a fixed order; the scene as JSON.
+//! `MNSCKPT4` (the same without the LU precision, which was then always double) is still read.
 
 use crate::scene::Scene;
 
-use super::linear_solver::SolveStats;
+use super::linear_solver::{Precision, SolveStats};
 use super::management::ManagementStats;
 use super::particles::{Particles, WallBc};
 use super::pressure::projection::SavedSolver;
@@ -15,7 +16,9 @@ use super::sparse::Csr;
 use super::timestep::DtLimit;
 use super::{EngineError, Simulation};
 
-const MAGIC: &[u8; 8] = b"MNSCKPT4";
+const MAGIC: &[u8; 8] = b"MNSCKPT5";
+/// The previous layout (no LU precision: its nested-dissection LUs were double), still read.
+const MAGIC_V4: &[u8; 8] = b"MNSCKPT4";
 
 struct W(Vec<u8>);
 
@@ -173,6 +176,10 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
             }
             None => w.u64(0),
         }
+        w.u64(match state.precision {
+            Precision::Double => 0,
+            Precision::Single => 1,
+        });
     }
     w.0
 }
@@ -192,9 +199,11 @@ pub fn restore_with_limits(
     limits: &crate::scene::Limits,
 ) -> Result<Simulation, EngineError> {
     let mut r = Rd(bytes);
-    if r.take(8)? != MAGIC {
-        return Err(EngineError::Checkpoint("not a meniscus checkpoint".into()));
-    }
+    let v4 = match r.take(8)? {
+        m if m == MAGIC => false,
+        m if m == MAGIC_V4 => true,
+        _ => return Err(EngineError::Checkpoint("not a meniscus checkpoint".into())),
+    };
     let scene: Scene = serde_json::from_slice(r.bytes()?)
         .map_err(|e| EngineError::Checkpoint(format!("scene: {e}")))?;
     crate::scene::validate_scene(&scene, limits)?;
@@ -321,9 +330,19 @@ pub fn restore_with_limits(
         } else {
             None
         };
+        let precision = match if v4 { 0 } else { r.u64()? } {
+            0 => Precision::Double,
+            1 => Precision::Single,
+            _ => {
+                return Err(EngineError::Checkpoint(
+                    "unknown preconditioner precision".into(),
+                ))
+            }
+        };
         Ok(SavedSolver {
             factored,
             order,
+            precision,
             factorisations: count,
         })
     };

@@ -151,13 +151,42 @@ impl Preconditioner for Ilu0 {
 
 enum Factor {
     Colamd(faer::sparse::linalg::solvers::Lu<usize, f64>),
-    Supernodal {
-        lu: faer::sparse::linalg::lu::supernodal::SupernodalLu<usize, f64>,
-        row_fwd: Vec<usize>,
-        row_inv: Vec<usize>,
-        col_fwd: Vec<usize>,
-        col_inv: Vec<usize>,
-    },
+    Supernodal(Supernodal<f64>),
+    Supernodal32(Supernodal<f32>),
+}
+
+/// faer's supernodal LU in precision T with its row and column permutations.
+struct Supernodal<T> {
+    lu: faer::sparse::linalg::lu::supernodal::SupernodalLu<usize, T>,
+    row_fwd: Vec<usize>,
+    row_inv: Vec<usize>,
+    col_fwd: Vec<usize>,
+    col_inv: Vec<usize>,
+}
+
+impl<T: faer::traits::ComplexField> Supernodal<T> {
+    /// Solve in place: x <- (LU)^-1 x.
+    fn solve_in_place(&self, x: &mut [T]) {
+        use faer::dyn_stack::{MemBuffer, MemStack};
+        use faer::perm::PermRef;
+        use faer::sparse::linalg::lu::supernodal as slu;
+        let n = x.len();
+        let mat = faer::MatMut::from_column_major_slice_mut(x, n, 1);
+        let mut mem = MemBuffer::new(slu::solve_in_place_scratch::<usize, T>(
+            n,
+            1,
+            faer::Par::Seq,
+        ));
+        let stack = MemStack::new(&mut mem);
+        self.lu.solve_in_place_with_conj(
+            PermRef::new_checked(&self.row_fwd, &self.row_inv, n),
+            PermRef::new_checked(&self.col_fwd, &self.col_inv, n),
+            faer::Conj::No,
+            mat,
+            faer::Par::Seq,
+            stack,
+        );
+    }
 }
 
 /// A complete sparse LU (faer, partial pivoting): exact for the matrix it was built from, a
@@ -168,6 +197,14 @@ pub struct SparseLu {
 }
 
 impl SparseLu {
+    /// The precision of the factors.
+    pub fn precision(&self) -> Precision {
+        match self.factor {
+            Factor::Supernodal32(_) => Precision::Single,
+            _ => Precision::Double,
+        }
+    }
+
     /// Factor A, columns ordered by faer's COLAMD.
     pub fn new(a: &Csr) -> Result<Self, SolverError> {
         let m = faer_matrix(a)?;
@@ -184,8 +221,9 @@ impl SparseLu {
     }
 
     /// Factor A with the given column order (position k holds column `order[k]`; a
-    /// permutation of 0..n, e.g. from [`super::ordering::nested_dissection`]).
-    pub fn with_order(a: &Csr, order: &[usize]) -> Result<Self, SolverError> {
+    /// permutation of 0..n, e.g. from [`super::ordering::nested_dissection`]) in the given
+    /// precision.
+    pub fn with_order(a: &Csr, order: &[usize], precision: Precision) -> Result<Self, SolverError> {
         if !super::ordering::is_permutation(order, a.n) {
             return Err(SolverError::Factorisation(format!(
                 "the column order is not a permutation of 0..{}",
@@ -194,7 +232,7 @@ impl SparseLu {
         }
         let m = faer_matrix(a)?;
         Ok(Self {
-            factor: supernodal_lu(a, m, order.to_vec())?,
+            factor: supernodal_lu(a, m, order.to_vec(), precision)?,
             n: a.n,
         })
     }
@@ -220,12 +258,13 @@ fn supernodal_lu(
     a: &Csr,
     m: faer::sparse::SparseColMat<usize, f64>,
     col_fwd: Vec<usize>,
+    precision: Precision,
 ) -> Result<Factor, SolverError> {
     use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
     use faer::perm::PermRef;
     use faer::sparse::linalg::lu::supernodal as slu;
     use faer::sparse::linalg::qr;
-    use faer::sparse::{SparseColMat, SymbolicSparseColMat};
+    use faer::sparse::{SparseColMat, SparseColMatRef, SymbolicSparseColMat};
     let fail = |e: &dyn std::fmt::Debug| SolverError::Factorisation(format!("{e:?}"));
     let n = a.n;
     let mut col_inv = vec![0usize; n];
@@ -276,28 +315,78 @@ fn supernodal_lu(
     )
     .map_err(|e| fail(&e))?;
     drop(mem);
-    let mut mem = MemBuffer::try_new(slu::factorize_supernodal_numeric_lu_scratch::<usize, f64>(
-        &symbolic,
+    let lu = if precision == Precision::Single {
+        let mv: Vec<f32> = m.val().iter().map(|&v| v as f32).collect();
+        let av: Vec<f32> = at.val().iter().map(|&v| v as f32).collect();
+        Factor::Supernodal32(supernodal_numeric(
+            SparseColMatRef::new(m.symbolic(), &mv),
+            SparseColMatRef::new(at.symbolic(), &av),
+            perm,
+            &symbolic,
+            col_fwd.clone(),
+            col_inv.clone(),
+        )?)
+    } else {
+        Factor::Supernodal(supernodal_numeric(
+            m.as_ref(),
+            at.as_ref(),
+            perm,
+            &symbolic,
+            col_fwd.clone(),
+            col_inv.clone(),
+        )?)
+    };
+    Ok(lu)
+}
+
+/// The arithmetic of an LU's factors.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum Precision {
+    /// f64 factors: an exact solve of the factored matrix (to round-off).
+    #[default]
+    Double,
+    /// f32 factors (the matrix rounded to f32, factored and applied in f32, residuals in f64):
+    /// half the memory and about half the factorisation and application time; as a
+    /// preconditioner of the f64 Krylov iteration it costs a few more iterations and leaves
+    /// the converged answer as exact as the double LU's.
+    Single,
+}
+
+/// The numeric supernodal factorisation of `m` (its transpose `at`) in precision T.
+fn supernodal_numeric<T: faer::traits::ComplexField>(
+    m: faer::sparse::SparseColMatRef<'_, usize, T>,
+    at: faer::sparse::SparseColMatRef<'_, usize, T>,
+    perm: faer::perm::PermRef<'_, usize>,
+    symbolic: &faer::sparse::linalg::lu::supernodal::SymbolicSupernodalLu<usize>,
+    col_fwd: Vec<usize>,
+    col_inv: Vec<usize>,
+) -> Result<Supernodal<T>, SolverError> {
+    use faer::dyn_stack::{MemBuffer, MemStack};
+    use faer::sparse::linalg::lu::supernodal as slu;
+    let fail = |e: &dyn std::fmt::Debug| SolverError::Factorisation(format!("{e:?}"));
+    let n = m.nrows();
+    let mut mem = MemBuffer::try_new(slu::factorize_supernodal_numeric_lu_scratch::<usize, T>(
+        symbolic,
         Default::default(),
     ))
     .map_err(|e| fail(&e))?;
     let stack = MemStack::new(&mut mem);
-    let mut lu = slu::SupernodalLu::<usize, f64>::new();
+    let mut lu = slu::SupernodalLu::<usize, T>::new();
     let (mut row_fwd, mut row_inv) = (vec![0usize; n], vec![0usize; n]);
     slu::factorize_supernodal_numeric_lu(
         &mut row_fwd,
         &mut row_inv,
         &mut lu,
-        m.as_ref(),
-        at.as_ref(),
+        m,
+        at,
         perm,
-        &symbolic,
+        symbolic,
         faer::Par::Seq,
         stack,
         Default::default(),
     )
     .map_err(|e| fail(&e))?;
-    Ok(Factor::Supernodal {
+    Ok(Supernodal {
         lu,
         row_fwd,
         row_inv,
@@ -308,38 +397,22 @@ fn supernodal_lu(
 
 impl Preconditioner for SparseLu {
     fn apply(&self, r: &[f64], z: &mut [f64]) {
-        z.copy_from_slice(r);
-        let mat = faer::MatMut::from_column_major_slice_mut(z, self.n, 1);
         match &self.factor {
             Factor::Colamd(lu) => {
                 use faer::linalg::solvers::Solve;
-                lu.solve_in_place(mat);
+                z.copy_from_slice(r);
+                lu.solve_in_place(faer::MatMut::from_column_major_slice_mut(z, self.n, 1));
             }
-            Factor::Supernodal {
-                lu,
-                row_fwd,
-                row_inv,
-                col_fwd,
-                col_inv,
-            } => {
-                use faer::dyn_stack::{MemBuffer, MemStack};
-                use faer::perm::PermRef;
-                use faer::sparse::linalg::lu::supernodal as slu;
-                let n = self.n;
-                let mut mem = MemBuffer::new(slu::solve_in_place_scratch::<usize, f64>(
-                    n,
-                    1,
-                    faer::Par::Seq,
-                ));
-                let stack = MemStack::new(&mut mem);
-                lu.solve_in_place_with_conj(
-                    PermRef::new_checked(row_fwd, row_inv, n),
-                    PermRef::new_checked(col_fwd, col_inv, n),
-                    faer::Conj::No,
-                    mat,
-                    faer::Par::Seq,
-                    stack,
-                );
+            Factor::Supernodal(lu) => {
+                z.copy_from_slice(r);
+                lu.solve_in_place(z);
+            }
+            Factor::Supernodal32(lu) => {
+                let mut y: Vec<f32> = r.iter().map(|&v| v as f32).collect();
+                lu.solve_in_place(&mut y);
+                for (zi, yi) in z.iter_mut().zip(&y) {
+                    *zi = *yi as f64;
+                }
             }
         }
     }
@@ -586,6 +659,13 @@ pub struct SystemSolver {
     pub tol: f64,
     /// Rebuild the LU when a solve needs more than this many iterations.
     pub refactor_after: usize,
+    /// The precision of the nested-dissection LUs (systems of at least
+    /// [`NESTED_DISSECTION_MIN`] unknowns; smaller ones are always double): single until a
+    /// fresh single-precision LU fails to bring a solve to the tolerance, then double for the
+    /// rest of the run.
+    pub precision: Precision,
+    /// Whether the kept LU has single-precision factors.
+    kept_single: bool,
     /// Number of factorisations so far.
     pub factorisations: usize,
     /// Seconds spent factorising.
@@ -602,6 +682,8 @@ impl SystemSolver {
             order: None,
             tol,
             refactor_after: 25,
+            precision: Precision::Single,
+            kept_single: false,
             factorisations: 0,
             factor_seconds: 0.0,
         }
@@ -645,9 +727,18 @@ impl SystemSolver {
                     }
                 }
                 let lu = match &order {
-                    Some(o) => SparseLu::with_order(&shifted, o)?,
+                    Some(o) => match SparseLu::with_order(&shifted, o, self.precision) {
+                        // A single-precision factorisation that fails (a zero pivot in f32):
+                        // double precision from now on.
+                        Err(_) if self.precision == Precision::Single => {
+                            self.precision = Precision::Double;
+                            SparseLu::with_order(&shifted, o, Precision::Double)?
+                        }
+                        r => r?,
+                    },
                     None => SparseLu::new(&shifted)?,
                 };
+                self.kept_single = lu.precision() == Precision::Single;
                 self.pc = Some(Box::new(lu));
                 self.factored = Some(a.clone());
                 self.order = order;
@@ -660,13 +751,16 @@ impl SystemSolver {
         Ok(())
     }
 
-    /// Restore the preconditioner from a saved matrix and column order (checkpoint restore).
+    /// Restore the preconditioner from a saved matrix, column order and precision (checkpoint
+    /// restore).
     pub fn restore(
         &mut self,
         factored: Option<Csr>,
         order: Option<Vec<usize>>,
+        precision: Precision,
         factorisations: usize,
     ) -> Result<(), SolverError> {
+        self.precision = precision;
         if let Some(m) = factored {
             self.refactor_with_order(&m, order)?;
         }
@@ -702,32 +796,42 @@ impl SystemSolver {
                 }
             }
             PcKind::Lu => {
+                let x0 = x.to_vec();
                 let mut refactored = false;
                 if self.pc.is_none() || self.factored.as_ref().map(|m| m.n) != Some(a.n) {
                     self.refactor(a, points)?;
                     refactored = true;
                 }
-                let x0 = x.to_vec();
                 let pc = self.pc.as_deref().expect("preconditioner built above");
                 // A fresh factorisation gets the long budget at once (there is nothing newer to
                 // rebuild); a kept one gets `refactor_after` iterations before it is rebuilt.
                 let budget = if refactored { 200 } else { self.refactor_after };
-                let first = gmres(a, b, x, pc, 30, self.tol, atol, budget);
-                match first {
-                    Ok(mut s) => {
-                        s.refactored = refactored;
-                        Ok(s)
-                    }
+                let result = match gmres(a, b, x, pc, 30, self.tol, atol, budget) {
                     Err(_) if !refactored => {
+                        self.refactor(a, points)?;
+                        refactored = true;
+                        x.copy_from_slice(&x0);
+                        let pc = self.pc.as_deref().expect("preconditioner built above");
+                        gmres(a, b, x, pc, 30, self.tol, atol, 200)
+                    }
+                    r => r,
+                };
+                // A fresh single-precision LU that cannot bring the solve to the tolerance (a
+                // system too ill-conditioned for f32): double precision from now on.
+                let result = match result {
+                    Err(_) if self.kept_single => {
+                        self.precision = Precision::Double;
                         self.refactor(a, points)?;
                         x.copy_from_slice(&x0);
                         let pc = self.pc.as_deref().expect("preconditioner built above");
-                        let mut s = gmres(a, b, x, pc, 30, self.tol, atol, 200)?;
-                        s.refactored = true;
-                        Ok(s)
+                        gmres(a, b, x, pc, 30, self.tol, atol, 200)
                     }
-                    Err(e) => Err(e),
-                }
+                    r => r,
+                };
+                result.map(|mut s| {
+                    s.refactored = refactored;
+                    s
+                })
             }
         }
     }

@@ -1008,10 +1008,10 @@ impl Simulation {
         self.projection.factorisations()
     }
 
-    /// Internal parts for checkpointing: per pressure system (the body-force or only one, then
-    /// the velocity part's), the matrix its LU was built from, that LU's column order and the
-    /// factorisation count.
-    pub(crate) fn solver_state(&self) -> [crate::engine::pressure::projection::SolverState<'_>; 2] {
+    /// The pressure solvers' state (what a checkpoint carries): per pressure system (the
+    /// body-force or only one, then the velocity part's), the matrix its LU was built from, that
+    /// LU's column order and precision, and the factorisation count.
+    pub fn solver_state(&self) -> [crate::engine::pressure::projection::SolverState<'_>; 2] {
         self.projection.solver_state()
     }
 

@@ -1,7 +1,7 @@
 //! A restored run continues exactly as the uninterrupted one.
 
 use meniscus::engine::checkpoint::{restore, save};
-use meniscus::engine::linear_solver::NESTED_DISSECTION_MIN;
+use meniscus::engine::linear_solver::{Precision, NESTED_DISSECTION_MIN};
 use meniscus::Simulation;
 
 use super::support::preset;
@@ -65,9 +65,14 @@ fn corrupt_checkpoints_are_refused() {
 fn checkpoint_restore_is_exact_with_nested_dissection_lus() {
     // A system this large orders its LUs by nested dissection of the particles at the time of
     // the factorisation; the checkpoint carries that order, so the restored LU is the same.
+    // Its LUs have single-precision factors (the precision travels in the checkpoint too).
     let scene = preset("static-drop", &[("resolution", "36")]);
-    let sim = Simulation::new(&scene).unwrap();
+    let mut sim = Simulation::new(&scene).unwrap();
     assert!(sim.pressure_system().0.n >= NESTED_DISSECTION_MIN);
+    sim.step().unwrap();
+    let state = sim.solver_state();
+    assert!(state[0].order.is_some());
+    assert_eq!(state[0].precision, Precision::Single);
     drop(sim);
     check(scene, 1, 1);
 }

@@ -183,13 +183,13 @@ fn particle_management_merges_pairs_and_fills_holes() {
 
 #[test]
 fn a_nested_dissection_lu_solves_the_pressure_system_as_colamd_does() {
-    use meniscus::engine::linear_solver::{gmres, SparseLu};
+    use meniscus::engine::linear_solver::{gmres, Precision, SparseLu};
     use meniscus::engine::ordering::nested_dissection;
     let scene = super::support::preset("static-drop", &[("resolution", "12")]);
     let sim = meniscus::Simulation::new(&scene).unwrap();
     let (a, b) = sim.pressure_system();
     let order = nested_dissection(a, &sim.parts.x);
-    let nd = SparseLu::with_order(a, &order).unwrap();
+    let nd = SparseLu::with_order(a, &order, Precision::Double).unwrap();
     let colamd = SparseLu::new(a).unwrap();
     for lu in [&nd, &colamd] {
         let mut x = vec![0.0; a.n];
@@ -197,9 +197,50 @@ fn a_nested_dissection_lu_solves_the_pressure_system_as_colamd_does() {
         // An exact factorisation of the matrix itself: one iteration (measured: 1 for both).
         assert!(s.iterations <= 1 && s.residual < 1e-12, "{s:?}");
     }
+    // f32 factors (the engine's choice from 2e4 unknowns): the f64 iteration still reaches
+    // 1e-12, in a few more iterations.
+    let single = SparseLu::with_order(a, &order, Precision::Single).unwrap();
+    assert_eq!(single.precision(), Precision::Single);
+    let mut x = vec![0.0; a.n];
+    let s = gmres(a, b, &mut x, &single, 30, 1e-12, 0.0, 50).unwrap();
+    assert!(s.iterations <= 8 && s.residual < 1e-12, "{s:?}");
     // An order that is not a permutation is refused, not factored.
     let mut bad = order.clone();
     bad[0] = bad[1];
-    assert!(SparseLu::with_order(a, &bad).is_err());
-    assert!(SparseLu::with_order(a, &order[1..]).is_err());
+    assert!(SparseLu::with_order(a, &bad, Precision::Double).is_err());
+    assert!(SparseLu::with_order(a, &order[1..], Precision::Double).is_err());
+}
+
+#[test]
+fn a_system_too_ill_conditioned_for_single_precision_factors_falls_back_to_double() {
+    use meniscus::engine::linear_solver::{PcKind, Precision, SystemSolver, NESTED_DISSECTION_MIN};
+    use meniscus::engine::sparse::Csr;
+    // 2 x 2 blocks [-1, -1; -1, -(1 + 1e-9)]: regular in f64 (determinant -1e-9), singular once
+    // rounded to f32, so the single-precision LU the solver tries first cannot serve.
+    let blocks = NESTED_DISSECTION_MIN / 2;
+    let mut a = Csr::default();
+    a.clear(2 * blocks);
+    let mut points = Vec::with_capacity(2 * blocks);
+    for k in 0..blocks {
+        let (i, j) = (2 * k as u32, 2 * k as u32 + 1);
+        a.push_row(&mut [(i, -1.0), (j, -1.0)]);
+        a.push_row(&mut [(i, -1.0), (j, -(1.0 + 1e-9))]);
+        let p = [(k % 100) as f64, (k / 100) as f64];
+        points.push(p);
+        points.push([p[0] + 0.5, p[1]]);
+    }
+    // x = (1, 2) in every block.
+    let mut b = vec![0.0; 2 * blocks];
+    for k in 0..blocks {
+        b[2 * k] = -3.0;
+        b[2 * k + 1] = -(1.0 + 2.0 * (1.0 + 1e-9));
+    }
+    let mut solver = SystemSolver::new(PcKind::Lu, 1e-10);
+    assert_eq!(solver.precision, Precision::Single);
+    let mut x = vec![0.0; 2 * blocks];
+    let s = solver.solve(&a, &b, &mut x, 0.0, Some(&points)).unwrap();
+    assert_eq!(solver.precision, Precision::Double, "{s:?}");
+    for k in 0..blocks {
+        assert!((x[2 * k] - 1.0).abs() < 1e-4 && (x[2 * k + 1] - 2.0).abs() < 1e-4);
+    }
 }

@@ -10,7 +10,7 @@
 use std::time::Instant;
 
 use super::super::domain::Vec2;
-use super::super::linear_solver::{PcKind, SolveStats, SolverError, SystemSolver};
+use super::super::linear_solver::{PcKind, Precision, SolveStats, SolverError, SystemSolver};
 use super::super::sparse::Csr;
 use super::{assemble_bordered, force_rhs, rhs_scale, stabilised, PressureEquation, PressureInput};
 
@@ -38,6 +38,8 @@ pub struct SolverState<'a> {
     pub factored: Option<&'a Csr>,
     /// Its column order (None: COLAMD).
     pub order: Option<&'a [usize]>,
+    /// The precision of the nested-dissection LUs.
+    pub precision: Precision,
     /// Factorisations so far.
     pub factorisations: usize,
 }
@@ -49,6 +51,8 @@ pub struct SavedSolver {
     pub factored: Option<Csr>,
     /// Its column order (None: COLAMD).
     pub order: Option<Vec<usize>>,
+    /// The precision of the nested-dissection LUs.
+    pub precision: Precision,
     /// Factorisations so far.
     pub factorisations: usize,
 }
@@ -153,6 +157,7 @@ impl Projection {
         [&self.solver, &self.velocity_solver].map(|s| SolverState {
             factored: s.factored.as_ref(),
             order: s.order.as_deref(),
+            precision: s.precision,
             factorisations: s.factorisations,
         })
     }
@@ -161,10 +166,10 @@ impl Projection {
     pub fn restore(&mut self, state: [SavedSolver; 2]) -> Result<(), SolverError> {
         let [a, b] = state;
         self.solver
-            .restore(a.factored, a.order, a.factorisations)
+            .restore(a.factored, a.order, a.precision, a.factorisations)
             .and_then(|_| {
                 self.velocity_solver
-                    .restore(b.factored, b.order, b.factorisations)
+                    .restore(b.factored, b.order, b.precision, b.factorisations)
             })
     }
 
