@@ -315,28 +315,34 @@ fn supernodal_lu(
     )
     .map_err(|e| fail(&e))?;
     drop(mem);
-    let lu = if precision == Precision::Single {
+    // The column permutation is borrowed by the factorisation and then moved into the factor.
+    let factor = if precision == Precision::Single {
         let mv: Vec<f32> = m.val().iter().map(|&v| v as f32).collect();
         let av: Vec<f32> = at.val().iter().map(|&v| v as f32).collect();
-        Factor::Supernodal32(supernodal_numeric(
+        let (lu, row_fwd, row_inv) = supernodal_numeric(
             SparseColMatRef::new(m.symbolic(), &mv),
             SparseColMatRef::new(at.symbolic(), &av),
             perm,
             &symbolic,
-            col_fwd.clone(),
-            col_inv.clone(),
-        )?)
+        )?;
+        Factor::Supernodal32(Supernodal {
+            lu,
+            row_fwd,
+            row_inv,
+            col_fwd,
+            col_inv,
+        })
     } else {
-        Factor::Supernodal(supernodal_numeric(
-            m.as_ref(),
-            at.as_ref(),
-            perm,
-            &symbolic,
-            col_fwd.clone(),
-            col_inv.clone(),
-        )?)
+        let (lu, row_fwd, row_inv) = supernodal_numeric(m.as_ref(), at.as_ref(), perm, &symbolic)?;
+        Factor::Supernodal(Supernodal {
+            lu,
+            row_fwd,
+            row_inv,
+            col_fwd,
+            col_inv,
+        })
     };
-    Ok(lu)
+    Ok(factor)
 }
 
 /// The arithmetic of an LU's factors.
@@ -352,15 +358,22 @@ pub enum Precision {
     Single,
 }
 
-/// The numeric supernodal factorisation of `m` (its transpose `at`) in precision T.
+/// The numeric supernodal factorisation of `m` (its transpose `at`) in precision T: the
+/// factors and the row permutation (forward, inverse).
+#[allow(clippy::type_complexity)]
 fn supernodal_numeric<T: faer::traits::ComplexField>(
     m: faer::sparse::SparseColMatRef<'_, usize, T>,
     at: faer::sparse::SparseColMatRef<'_, usize, T>,
     perm: faer::perm::PermRef<'_, usize>,
     symbolic: &faer::sparse::linalg::lu::supernodal::SymbolicSupernodalLu<usize>,
-    col_fwd: Vec<usize>,
-    col_inv: Vec<usize>,
-) -> Result<Supernodal<T>, SolverError> {
+) -> Result<
+    (
+        faer::sparse::linalg::lu::supernodal::SupernodalLu<usize, T>,
+        Vec<usize>,
+        Vec<usize>,
+    ),
+    SolverError,
+> {
     use faer::dyn_stack::{MemBuffer, MemStack};
     use faer::sparse::linalg::lu::supernodal as slu;
     let fail = |e: &dyn std::fmt::Debug| SolverError::Factorisation(format!("{e:?}"));
@@ -386,13 +399,7 @@ fn supernodal_numeric<T: faer::traits::ComplexField>(
         Default::default(),
     )
     .map_err(|e| fail(&e))?;
-    Ok(Supernodal {
-        lu,
-        row_fwd,
-        row_inv,
-        col_fwd,
-        col_inv,
-    })
+    Ok((lu, row_fwd, row_inv))
 }
 
 impl Preconditioner for SparseLu {
