@@ -780,6 +780,7 @@ impl Simulation {
             }
             if self.interface.phi_gradient_deviation > self.scene.scheme.reinit_threshold {
                 let band = 3.5 * self.h;
+                let tol = self.scene.scheme.reinit_check * self.dx;
                 let k = super::surface_tension::reinitialise(
                     &mut self.parts,
                     &self.nb,
@@ -787,6 +788,7 @@ impl Simulation {
                     band,
                     self.h,
                     self.scene.scheme.reinit_relaxation,
+                    (tol > 0.0).then_some((&mut self.interface.zero_level, tol)),
                 );
                 self.totals.reinitialised += k as u64;
                 self.totals.reinitialisations += 1;

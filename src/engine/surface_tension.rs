@@ -43,6 +43,8 @@ pub struct Interface {
     /// re-initialisation itself: leaving them un-initialised was measured worse for moving
     /// contact lines (60 / 120 deg sessile drops, issue #4 note of session 8).
     pub near_wall: Vec<bool>,
+    /// Scratch of the re-initialisation's check against the sampled zero level.
+    pub zero_level: ZeroLevel,
 }
 
 impl Interface {
@@ -198,6 +200,9 @@ impl Interface {
 /// level towards the foot of x. Then phi_i = sign(phi_i) |x_i - q|: a sign never changes.
 /// With `relaxation` beta < 1 only that fraction of the correction is applied,
 /// phi_i <- phi_i + beta (d_i - phi_i) (`scheme.reinit_relaxation`).
+/// With `check` = (scratch, tol) (`scheme.reinit_check`), every particle of the band whose new
+/// (or refused, hence kept) value differs from its distance to the sampled zero level
+/// ([`ZeroLevel`]) by more than tol takes that distance instead.
 /// Returns the number of particles re-initialised.
 pub fn reinitialise(
     parts: &mut Particles,
@@ -206,6 +211,7 @@ pub fn reinitialise(
     band: f64,
     h: f64,
     relaxation: f64,
+    check: Option<(&mut ZeroLevel, f64)>,
 ) -> usize {
     let n = parts.len();
     let nw = parts.n_wall;
@@ -322,6 +328,30 @@ pub fn reinitialise(
             })
         })
         .collect();
+    let mut updated = updated;
+    if let Some((zero, tol)) = check {
+        // The closest-point result, or the carried value where it was refused, must agree with
+        // the distance to the sampled zero level within `tol`; where it does not (a spurious
+        // zero of a one-sided model next to a wall ratchets phi towards zero, measured under a
+        // receding 150 deg drop), the sampled distance replaces it. Near the level the two agree
+        // and the accurate closest-point value is kept.
+        zero.compute(parts, nb, band + tol);
+        for i in nw..n {
+            let a = &model[i];
+            let g = (a[1] * a[1] + a[2] * a[2]).sqrt();
+            let in_band = phi[i].abs() < band || (g > 0.0 && phi[i].abs() / g < band);
+            let r = zero.nearest[i];
+            let ds = (r[0] * r[0] + r[1] * r[1]).sqrt();
+            if !in_band || !ds.is_finite() {
+                continue;
+            }
+            let c = updated[i].unwrap_or(phi[i]);
+            if (c.abs() - ds).abs() > tol {
+                let d = ds.max(1e-12 * band);
+                updated[i] = Some(if phi[i] >= 0.0 { d } else { -d });
+            }
+        }
+    }
     let mut count = 0;
     for (i, u) in updated.into_iter().enumerate() {
         if let Some(v) = u {
@@ -330,4 +360,78 @@ pub fn reinitialise(
         }
     }
     count
+}
+
+/// Distances to the sampled zero level of phi, reused across steps (scratch of
+/// [`reinitialise`]).
+#[derive(Debug, Default, Clone)]
+pub struct ZeroLevel {
+    /// Offset (m) from each fluid particle to the nearest zero crossing found (infinite beyond
+    /// the reach).
+    pub nearest: Vec<Vec2>,
+    heap: std::collections::BinaryHeap<(std::cmp::Reverse<u64>, u32)>,
+}
+
+impl ZeroLevel {
+    /// Offsets from every fluid particle to the nearest zero crossing of phi within `reach`.
+    /// The crossings are sampled on every neighbour pair whose phi differ in sign (fluid-fluid
+    /// and fluid-wall, so the level extended through a wall at the contact angle counts), at
+    /// the zero of the linear interpolant, x_i + phi_i / (phi_i - phi_j) (x_j - x_i): exact for
+    /// a planar level and never a zero that phi does not have. The nearest crossing is carried
+    /// out by a vector distance transform over the neighbour graph (Dijkstra on |offset|, the
+    /// offset to the source carried along, so the distance is Euclidean).
+    pub fn compute(&mut self, parts: &Particles, nb: &Neighbours, reach: f64) {
+        use std::cmp::Reverse;
+        let n = parts.len();
+        let nw = parts.n_wall;
+        let phi = &parts.phi;
+        let far = [f64::INFINITY, 0.0];
+        let len = |v: Vec2| (v[0] * v[0] + v[1] * v[1]).sqrt();
+        let rel = &mut self.nearest;
+        rel.clear();
+        rel.resize(n, far);
+        let heap = &mut self.heap;
+        heap.clear();
+        for i in nw..n {
+            let pi = phi[i];
+            let mut best = far;
+            for e in nb.range(i) {
+                let pj = phi[nb.index[e] as usize];
+                if (pi >= 0.0) == (pj >= 0.0) || pi == pj {
+                    continue;
+                }
+                let t = pi / (pi - pj);
+                let o = nb.offset[e];
+                let z = [t * o[0], t * o[1]];
+                if len(z) < len(best) {
+                    best = z;
+                }
+            }
+            if best[0].is_finite() {
+                rel[i] = best;
+                heap.push((Reverse(len(best).to_bits()), i as u32));
+            }
+        }
+        // Non-negative f64 order is bit order.
+        while let Some((Reverse(bits), i)) = heap.pop() {
+            let (di, i) = (f64::from_bits(bits), i as usize);
+            if di > len(rel[i]) || di > reach {
+                continue;
+            }
+            for e in nb.range(i) {
+                let j = nb.index[e] as usize;
+                if j < nw {
+                    continue;
+                }
+                let o = nb.offset[e];
+                let c = [rel[i][0] - o[0], rel[i][1] - o[1]];
+                // A real improvement only: the same source reached along another path differs
+                // by round-off, and chasing those differences grew the heap without bound.
+                if len(c) < len(rel[j]) - 1e-9 * reach {
+                    rel[j] = c;
+                    heap.push((Reverse(len(c).to_bits()), j as u32));
+                }
+            }
+        }
+    }
 }

@@ -350,6 +350,15 @@ pub struct Scheme {
     /// relaxation instead (the same drop: -7 %).
     #[serde(default = "default_reinit_relaxation")]
     pub reinit_relaxation: f64,
+    /// Check each re-initialisation against the distance to the sampled zero level of phi (the
+    /// linear zeros on neighbour pairs of opposite sign): where the closest-point value, or the
+    /// carried one it refused, differs from that distance by more than this many spacings, the
+    /// sampled distance replaces it. 0, the default, is off. It repairs a phi that a
+    /// re-initialisation next to a wall has ratcheted towards zero under a receding 150 deg
+    /// line (then read as a drop lifted off the wall); as the default (0.5) it changes other
+    /// moving-line results by degrees either way (issue #4 note, session 17).
+    #[serde(default)]
+    pub reinit_check: f64,
     /// Particle-shifting coefficient C (METHOD.md 5c found 0.5 for a high-density-ratio drop);
     /// 0, the default, leaves the particles Lagrangian. Shifting stabilises clumping clouds but
     /// its first-order field transfer adds dissipation (a Taylor-Green vortex decays 1-4 % too
@@ -466,6 +475,7 @@ impl Default for Scheme {
             shifting: default_shifting(),
             reinit_threshold: default_reinit(),
             reinit_relaxation: default_reinit_relaxation(),
+            reinit_check: 0.0,
             viscous: ViscousForm::default(),
             pressure_stabilisation: default_pressure_stabilisation(),
             wetting: WettingScheme::default(),

@@ -369,6 +369,13 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 format!("must be a finite number >= 0 (0: every step), got {t}"),
             );
         }
+        let c = s.scheme.reinit_check;
+        if !c.is_finite() || !(0.0..=10.0).contains(&c) {
+            return err(
+                "scheme.reinit_check",
+                format!("must be a finite number in [0, 10] (spacings; 0: off), got {c}"),
+            );
+        }
         let b = s.scheme.reinit_relaxation;
         if !b.is_finite() || b <= 0.0 || b > 1.0 {
             return err(

@@ -77,6 +77,8 @@ fn errors_name_the_field() {
         ("reinit_relaxation", 0.0),
         ("reinit_relaxation", 1.5),
         ("reinit_threshold", -0.1),
+        ("reinit_check", -0.5),
+        ("reinit_check", 11.0),
         ("pressure_stabilisation", -0.01),
         ("pressure_stabilisation", 0.6),
     ] {

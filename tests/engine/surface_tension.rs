@@ -314,3 +314,78 @@ fn rayleigh_taylor_growth_and_a_stable_wavelength() {
     eprintln!("rayleigh-taylor stable: amplitude growth {g:+.3e}");
     assert!(g < 0.01, "a stable mode grew by {g}");
 }
+
+#[test]
+fn reinitialisation_checked_against_the_sampled_zero_level_repairs_a_collapsed_phi() {
+    // A static drop (R = 0.25, R/dx = 10, jittered cloud, walls around) with phi the exact
+    // signed distance, then a band of liquid particles 3..7 dx inside the interface pushed to
+    // phi = 0.01 dx: the state measured next to the floor under a receding 150 deg drop, where
+    // re-initialisation had ratcheted phi towards zero (issue #4 note, session 17). The plain
+    // closest-point step refuses corrections larger than a quarter of phi / |grad phi| and
+    // leaves the band collapsed; checked against the distance to the sampled zero level it
+    // restores it. On the uncorrupted field the check changes nothing.
+    use meniscus::engine::least_squares::Stencils;
+    use meniscus::engine::neighbours::Neighbours;
+    use meniscus::engine::particles::{domain_of, initial_particles, signed_distance};
+    use meniscus::engine::surface_tension::{reinitialise, ZeroLevel};
+
+    let scene = preset("static-drop", &[]);
+    let dom = domain_of(&scene);
+    let dx = scene.spacing;
+    let h = scene.smoothing_factor * dx;
+    let clean = initial_particles(&scene);
+    let mut nb = Neighbours::default();
+    nb.build(&dom, &clean.x, h);
+    let mut st = Stencils::default();
+    st.build(&nb, h);
+    let exact: Vec<f64> = clean
+        .x
+        .iter()
+        .map(|&x| signed_distance(&scene, &dom, x))
+        .collect();
+    let nw = clean.n_wall;
+    let band = 3.5 * h;
+    let mut zl = ZeroLevel::default();
+
+    // Uncorrupted: identical with and without the check.
+    let (mut a, mut b) = (clean.clone(), clean.clone());
+    reinitialise(&mut a, &nb, &st, band, h, 1.0, None);
+    reinitialise(&mut b, &nb, &st, band, h, 1.0, Some((&mut zl, 0.5 * dx)));
+    assert_eq!(a.phi, b.phi, "the check must leave a good level set alone");
+
+    let hit: Vec<usize> = (nw..clean.len())
+        .filter(|&i| exact[i] > 3.0 * dx && exact[i] < 7.0 * dx)
+        .collect();
+    assert!(hit.len() > 50, "{} particles in the band", hit.len());
+    let mut bad = clean.clone();
+    for &i in &hit {
+        bad.phi[i] = 0.01 * dx;
+    }
+    let worst = |p: &[f64]| {
+        hit.iter()
+            .map(|&i| (p[i] - exact[i]).abs())
+            .fold(0.0f64, f64::max)
+    };
+    let (mut plain, mut checked) = (bad.clone(), bad.clone());
+    reinitialise(&mut plain, &nb, &st, band, h, 1.0, None);
+    reinitialise(
+        &mut checked,
+        &nb,
+        &st,
+        band,
+        h,
+        1.0,
+        Some((&mut zl, 0.5 * dx)),
+    );
+    let (e_plain, e_checked) = (worst(&plain.phi), worst(&checked.phi));
+    eprintln!(
+        "collapsed band: worst |phi - d| plain {:.2} dx, checked {:.3} dx",
+        e_plain / dx,
+        e_checked / dx
+    );
+    assert!(
+        e_plain > 2.0 * dx,
+        "plain re-initialisation repaired it: {e_plain}"
+    );
+    assert!(e_checked < 0.1 * dx, "checked: worst error {e_checked}");
+}
