@@ -272,7 +272,7 @@ pub fn reinitialise(
         }
         (cur, rel)
     };
-    let updated: Vec<Option<f64>> = (0..n)
+    let mut updated: Vec<Option<f64>> = (0..n)
         .into_par_iter()
         .map(|i| {
             if i < nw {
@@ -328,7 +328,6 @@ pub fn reinitialise(
             })
         })
         .collect();
-    let mut updated = updated;
     if let Some((zero, tol)) = check {
         // The closest-point result, or the carried value where it was refused, must agree with
         // the distance to the sampled zero level within `tol`; where it does not (a spurious
@@ -340,8 +339,7 @@ pub fn reinitialise(
             let a = &model[i];
             let g = (a[1] * a[1] + a[2] * a[2]).sqrt();
             let in_band = phi[i].abs() < band || (g > 0.0 && phi[i].abs() / g < band);
-            let r = zero.nearest[i];
-            let ds = (r[0] * r[0] + r[1] * r[1]).sqrt();
+            let ds = zero.distance[i];
             if !in_band || !ds.is_finite() {
                 continue;
             }
@@ -369,6 +367,8 @@ pub struct ZeroLevel {
     /// Offset (m) from each fluid particle to the nearest zero crossing found (infinite beyond
     /// the reach).
     pub nearest: Vec<Vec2>,
+    /// |nearest| (m), kept so the transform compares without recomputing it.
+    pub distance: Vec<f64>,
     heap: std::collections::BinaryHeap<(std::cmp::Reverse<u64>, u32)>,
 }
 
@@ -387,9 +387,11 @@ impl ZeroLevel {
         let phi = &parts.phi;
         let far = [f64::INFINITY, 0.0];
         let len = |v: Vec2| (v[0] * v[0] + v[1] * v[1]).sqrt();
-        let rel = &mut self.nearest;
+        let (rel, dist) = (&mut self.nearest, &mut self.distance);
         rel.clear();
         rel.resize(n, far);
+        dist.clear();
+        dist.resize(n, f64::INFINITY);
         let heap = &mut self.heap;
         heap.clear();
         for i in nw..n {
@@ -409,13 +411,14 @@ impl ZeroLevel {
             }
             if best[0].is_finite() {
                 rel[i] = best;
-                heap.push((Reverse(len(best).to_bits()), i as u32));
+                dist[i] = len(best);
+                heap.push((Reverse(dist[i].to_bits()), i as u32));
             }
         }
         // Non-negative f64 order is bit order.
         while let Some((Reverse(bits), i)) = heap.pop() {
             let (di, i) = (f64::from_bits(bits), i as usize);
-            if di > len(rel[i]) || di > reach {
+            if di > dist[i] || di > reach {
                 continue;
             }
             for e in nb.range(i) {
@@ -427,9 +430,11 @@ impl ZeroLevel {
                 let c = [rel[i][0] - o[0], rel[i][1] - o[1]];
                 // A real improvement only: the same source reached along another path differs
                 // by round-off, and chasing those differences grew the heap without bound.
-                if len(c) < len(rel[j]) - 1e-9 * reach {
+                let dc = len(c);
+                if dc < dist[j] - 1e-9 * reach {
                     rel[j] = c;
-                    heap.push((Reverse(len(c).to_bits()), j as u32));
+                    dist[j] = dc;
+                    heap.push((Reverse(dc.to_bits()), j as u32));
                 }
             }
         }
