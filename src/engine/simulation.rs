@@ -312,6 +312,19 @@ impl Simulation {
         &self.scene
     }
 
+    /// The fraction eps of the particle-scale part of v^n removed before the incremental
+    /// predictor this step: min(1, F dt / t_f) with `scheme.velocity_filter` F > 0, else 0.
+    fn viscous_filter(&self, dt: f64) -> f64 {
+        let sch = &self.scene.scheme;
+        if sch.viscous != crate::scene::ViscousForm::Incremental {
+            return 0.0;
+        }
+        match super::timestep::filter_time(&self.scene, self.dx) {
+            Some(tf) if sch.velocity_filter > 0.0 => (sch.velocity_filter * dt / tf).min(1.0),
+            _ => 0.0,
+        }
+    }
+
     /// True when the pressure is solved in two parts, the body-force part with the compatible
     /// operator and the velocity part with the stabilised one (`scheme.pressure_stabilisation`).
     pub fn two_part_pressure(&self) -> bool {
@@ -566,6 +579,7 @@ impl Simulation {
         }
         // Predictor.
         self.vstar.resize(n, [0.0; 2]);
+        let filter = self.viscous_filter(dt);
         if let Some(visc) = self.viscous.as_mut() {
             let t0 = Instant::now();
             let inp = ViscousInput {
@@ -578,6 +592,7 @@ impl Simulation {
                 rhs: &self.vrhs,
                 dt,
                 incremental: self.scene.scheme.viscous == crate::scene::ViscousForm::Incremental,
+                filter,
             };
             let res = visc.solve(&inp, &mut self.vstar);
             if let Some(k) = self.stages.iter().position(|s| *s == stage::VISCOUS) {

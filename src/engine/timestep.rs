@@ -55,6 +55,45 @@ impl DtLimit {
     }
 }
 
+/// The capillary time at the spacing, t_c = sqrt(rho_mean dx^3 / (2 pi sigma)), rho_mean the
+/// mean of the extreme phase densities; None without surface tension or a second phase.
+pub fn capillary_time(scene: &Scene, dx: f64) -> Option<f64> {
+    let sigma = scene.sigma()?;
+    if !scene.is_multiphase() {
+        return None;
+    }
+    let rmean = 0.5 * (density_max(scene) + density_min(scene));
+    Some((rmean * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt())
+}
+
+fn density_max(scene: &Scene) -> f64 {
+    scene.phases.iter().map(|p| p.density).fold(0.0, f64::max)
+}
+
+fn density_min(scene: &Scene) -> f64 {
+    scene
+        .phases
+        .iter()
+        .map(|p| p.density)
+        .fold(f64::INFINITY, f64::min)
+}
+
+/// The time scale t_f of the velocity filter (`scheme.velocity_filter`): the capillary time at
+/// the spacing, or without surface tension the viscous time dx^2 / nu_max; None if neither
+/// exists (no surface tension, no viscosity).
+pub fn filter_time(scene: &Scene, dx: f64) -> Option<f64> {
+    if let Some(t) = capillary_time(scene, dx) {
+        return Some(t);
+    }
+    let nu = scene
+        .phases
+        .iter()
+        .filter(|p| p.density > 0.0)
+        .map(|p| p.viscosity / p.density)
+        .fold(0.0, f64::max);
+    (nu > 0.0).then(|| dx * dx / nu)
+}
+
 /// Choose dt at time `t` with the next output at `t_out`.
 pub fn choose_dt(
     scene: &Scene,
@@ -67,17 +106,10 @@ pub fn choose_dt(
 ) -> (f64, DtLimit) {
     let mut dt = f64::INFINITY;
     let mut lim = DtLimit::Output;
-    if let (Some(sigma), true) = (scene.sigma(), scene.is_multiphase()) {
-        let rmax = scene.phases.iter().map(|p| p.density).fold(0.0, f64::max);
-        let rmin = scene
-            .phases
-            .iter()
-            .map(|p| p.density)
-            .fold(f64::INFINITY, f64::min);
-        let rmean = 0.5 * (rmax + rmin);
-        dt = 0.5
-            * (rmean / rmax).sqrt()
-            * (rmean * dx.powi(3) / (2.0 * std::f64::consts::PI * sigma)).sqrt();
+    if let Some(tc) = capillary_time(scene, dx) {
+        let rmax = density_max(scene);
+        let rmean = 0.5 * (rmax + density_min(scene));
+        dt = 0.5 * (rmean / rmax).sqrt() * tc;
         lim = DtLimit::Capillary;
     }
     if vmax > 0.0 && scene.time.cfl * h / vmax < dt {

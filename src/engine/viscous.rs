@@ -8,7 +8,7 @@
 use rayon::prelude::*;
 
 use super::domain::Vec2;
-use super::least_squares::{constrained_row, PdeRow, Stencils};
+use super::least_squares::{constrained_row, FitQuality, PdeRow, Stencils};
 use super::linear_solver::{SolveStats, SolverError, SystemSolver};
 use super::neighbours::Neighbours;
 use super::particles::{Particles, WallBc};
@@ -34,6 +34,10 @@ pub struct ViscousInput<'a> {
     pub dt: f64,
     /// Solve for the increment v* - v^n (true) or for v* itself (the filtered classic form).
     pub incremental: bool,
+    /// Fraction eps of the particle-scale part of v^n removed before an incremental predictor:
+    /// v^n <- v^n - eps (v^n - Q v^n) at every fluid particle with a fit, Q v the value at x_i
+    /// of the local quadratic fit of v (the value stencil); `scheme.velocity_filter`, 0 = off.
+    pub filter: f64,
 }
 
 /// Reused buffers and solvers of the viscous step.
@@ -43,6 +47,7 @@ pub struct Viscous {
     b: Vec<f64>,
     x: Vec<f64>,
     explicit: Vec<Vec2>,
+    filtered: Vec<Vec2>,
     solvers: [SystemSolver; 2],
 }
 
@@ -56,6 +61,7 @@ impl Viscous {
             b: Vec::new(),
             x: Vec::new(),
             explicit: Vec::new(),
+            filtered: Vec::new(),
             solvers: [
                 SystemSolver::new(PcKind::Ilu0, tol),
                 SystemSolver::new(PcKind::Ilu0, tol),
@@ -117,10 +123,34 @@ impl Viscous {
         // (measured: Taylor-Green at nu = 2e-3 decayed 58x too fast with 260 steps; the
         // oscillating drop runs 15-20 % slow). Applied to dv = O(dt) it costs O(dt).
         let (nb, st, parts) = (inp.nb, inp.st, inp.parts);
+        // The velocity the incremental predictor starts from: v^n, or v^n with eps of its
+        // particle-scale part removed (the least-squares divergence, gradient and Laplacian do
+        // not see that part, so nothing else damps it).
+        let vn: &[Vec2] = if inp.incremental && inp.filter > 0.0 {
+            let eps = inp.filter;
+            self.filtered.resize(n, [0.0; 2]);
+            self.filtered.par_iter_mut().enumerate().for_each(|(i, f)| {
+                let v = parts.v[i];
+                *f = v;
+                if parts.is_wall(i) || st.quality[i] == FitQuality::Isolated {
+                    return;
+                }
+                let mut q = [0.0; 2];
+                for e in nb.range(i) {
+                    let vj = parts.v[nb.index[e] as usize];
+                    q[0] += st.coef[e][0] * vj[0];
+                    q[1] += st.coef[e][0] * vj[1];
+                }
+                *f = [v[0] - eps * (v[0] - q[0]), v[1] - eps * (v[1] - q[1])];
+            });
+            &self.filtered
+        } else {
+            &parts.v
+        };
         if inp.incremental {
             self.explicit.resize(n, [0.0; 2]);
             self.explicit.par_iter_mut().enumerate().for_each(|(i, r)| {
-                let v = parts.v[i];
+                let v = vn[i];
                 // Increment already in rhs (the lagged grad mu term), then (dt/rho) times
                 // mu lap v^n + grad mu . grad v^n.
                 *r = [inp.rhs[i][0] - v[0], inp.rhs[i][1] - v[1]];
@@ -129,7 +159,7 @@ impl Viscous {
                 }
                 let (mut lap, mut gx, mut gy) = ([0.0; 2], [0.0; 2], [0.0; 2]);
                 for e in nb.range(i) {
-                    let vj = parts.v[nb.index[e] as usize];
+                    let vj = vn[nb.index[e] as usize];
                     let c = &st.coef[e];
                     let l = c[3] + c[5];
                     for k in 0..2 {
@@ -163,7 +193,7 @@ impl Viscous {
                 self.x.extend(parts.v.iter().map(|v| v[c]));
             }
             stats[c] = self.solvers[c].solve(&self.mats[m], &self.b, &mut self.x, 0.0, None)?;
-            for ((vs, xi), v) in vstar.iter_mut().zip(&self.x).zip(&parts.v) {
+            for ((vs, xi), v) in vstar.iter_mut().zip(&self.x).zip(vn) {
                 vs[c] = if inp.incremental { v[c] + *xi } else { *xi };
             }
         }

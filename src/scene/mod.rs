@@ -368,6 +368,19 @@ pub struct Scheme {
     /// Form of the implicit viscous predictor (METHOD.md 3, 4).
     #[serde(default)]
     pub viscous: ViscousForm,
+    /// Rate F of the particle-scale velocity filter of the incremental viscous form
+    /// (dimensionless, default 0 = off): before each predictor v^n <- v^n - eps (v^n - Q v^n),
+    /// Q v the value of the local quadratic least-squares fit of v (the value stencil),
+    /// eps = min(1, F dt / t_f), t_f the capillary time at the spacing,
+    /// sqrt(rho_mean dx^3 / (2 pi sigma)) (with no surface tension the viscous time
+    /// dx^2 / nu_max). The part of v its fit does not represent then decays at a rate of about
+    /// F / t_f whatever dt, while a resolved field changes by its O(h^3) misfit. The
+    /// incremental form alone
+    /// keeps particle-scale noise that the least-squares divergence, gradient and Laplacian do
+    /// not see: the oscillating drop at R/dx 24 diverged at 0.8 periods from velocity noise at
+    /// its poles (issue #3 note, session 18).
+    #[serde(default)]
+    pub velocity_filter: f64,
     /// Weight tau of the compact Laplacian in the operator of the velocity part of the
     /// compatible pressure, (1 - tau) D S (1/rho) G + tau lap / rho (dimensionless; 0 turns it
     /// off). The body-force part keeps the compatible operator, so equilibria stay exact; the
@@ -477,6 +490,7 @@ impl Default for Scheme {
             reinit_relaxation: default_reinit_relaxation(),
             reinit_check: 0.0,
             viscous: ViscousForm::default(),
+            velocity_filter: 0.0,
             pressure_stabilisation: default_pressure_stabilisation(),
             wetting: WettingScheme::default(),
             contact_line_slip: default_contact_line_slip(),

@@ -1,6 +1,6 @@
 //! Semantic checks of a parsed scene. Every error names the field path and the reason.
 
-use super::{Boundary, Case, InitialVelocity, Scene, SceneError, Shape};
+use super::{Boundary, Case, InitialVelocity, Scene, SceneError, Shape, ViscousForm};
 
 /// Limits configured by the caller (the CLI or the service).
 #[derive(Debug, Clone, Copy)]
@@ -390,6 +390,21 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
             return err(
                 "scheme.pressure_stabilisation",
                 format!("must be a finite number in [0, 0.5] (the weight of the compact Laplacian), got {t}"),
+            );
+        }
+    }
+    {
+        let f = s.scheme.velocity_filter;
+        if !f.is_finite() || !(0.0..=10.0).contains(&f) {
+            return err(
+                "scheme.velocity_filter",
+                format!("must be a finite number in [0, 10] (a rate per capillary time), got {f}"),
+            );
+        }
+        if f > 0.0 && s.scheme.viscous != ViscousForm::Incremental {
+            return err(
+                "scheme.velocity_filter",
+                "applies to the incremental viscous form only (the filtered form filters all of v every step); set scheme.viscous to \"incremental\" or the filter to 0",
             );
         }
     }

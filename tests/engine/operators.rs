@@ -244,3 +244,106 @@ fn a_system_too_ill_conditioned_for_single_precision_factors_falls_back_to_doubl
         assert!((x[2 * k] - 1.0).abs() < 1e-4 && (x[2 * k + 1] - 2.0).abs() < 1e-4);
     }
 }
+
+/// One incremental viscous predictor (mu = 0, so v* is the start velocity) on a jittered cloud
+/// with a filter fraction `eps`: the particle-scale noise's rms left (of the noise given) and
+/// the worst change of the smooth part, over particles at least h from the box's edges.
+fn filtered_predictor(m: usize, eps: f64, noise: f64) -> (f64, f64) {
+    use meniscus::engine::particles::{Particles, SplitMix};
+    use meniscus::engine::viscous::{Viscous, ViscousInput};
+    let (x, nb, st, h) = build(m, 0.3);
+    let n = x.len();
+    let tau = 2.0 * std::f64::consts::PI;
+    let smooth: Vec<[f64; 2]> = x
+        .iter()
+        .map(|p| {
+            [
+                (tau * p[0]).sin() * (tau * p[1]).cos(),
+                -(tau * p[0]).cos() * (tau * p[1]).sin(),
+            ]
+        })
+        .collect();
+    let mut rng = SplitMix::new(3);
+    let eta: Vec<[f64; 2]> = (0..n)
+        .map(|_| {
+            [
+                noise * (2.0 * rng.next_f64() - 1.0),
+                noise * (2.0 * rng.next_f64() - 1.0),
+            ]
+        })
+        .collect();
+    let v: Vec<[f64; 2]> = smooth
+        .iter()
+        .zip(&eta)
+        .map(|(s, e)| [s[0] + e[0], s[1] + e[1]])
+        .collect();
+    let parts = Particles {
+        x: x.clone(),
+        v: v.clone(),
+        p: vec![0.0; n],
+        phase: vec![0; n],
+        phi: vec![0.0; n],
+        n_wall: 0,
+        wall_normal: Vec::new(),
+        wall_bc: Vec::new(),
+    };
+    let (rho, mu) = (vec![1.0; n], vec![0.0; n]);
+    let inp = ViscousInput {
+        nb: &nb,
+        st: &st,
+        parts: &parts,
+        rho: &rho,
+        mu: &mu,
+        grad_mu: None,
+        rhs: &v,
+        dt: 1e-3,
+        incremental: true,
+        filter: eps,
+    };
+    let mut vstar = vec![[0.0; 2]; n];
+    Viscous::new(1e-12)
+        .solve(&inp, &mut vstar)
+        .expect("viscous solve");
+    let interior = |p: &[f64; 2]| p.iter().all(|c| *c > h && *c < 1.0 - h);
+    let (mut e2, mut left2, mut smooth_err, mut count) = (0.0, 0.0, 0.0f64, 0usize);
+    for i in (0..n).filter(|&i| interior(&x[i])) {
+        for c in 0..2 {
+            e2 += eta[i][c] * eta[i][c];
+            let d = vstar[i][c] - smooth[i][c];
+            left2 += d * d;
+            if noise == 0.0 {
+                smooth_err = smooth_err.max(d.abs());
+            }
+        }
+        count += 1;
+    }
+    assert!(count > 0);
+    let left = if e2 > 0.0 { (left2 / e2).sqrt() } else { 0.0 };
+    (left, smooth_err)
+}
+
+#[test]
+fn the_velocity_filter_removes_particle_scale_noise_and_keeps_a_resolved_field() {
+    // `scheme.velocity_filter`: v <- v - eps (v - Q v), Q v the value of the local quadratic
+    // fit, before an incremental predictor. Uniform noise of 0.1 on a Taylor-Green field, 32
+    // across, jitter 0.3 dx, h = 3 dx.
+    let (off, _) = filtered_predictor(32, 0.0, 0.1);
+    let (half, _) = filtered_predictor(32, 0.5, 0.1);
+    let (full, _) = filtered_predictor(32, 1.0, 0.1);
+    // The resolved field alone: the filter's change is its quadratic fit's misfit, O(h^3).
+    let (_, s16) = filtered_predictor(16, 1.0, 0.0);
+    let (_, s32) = filtered_predictor(32, 1.0, 0.0);
+    let order = (s16 / s32).log2();
+    eprintln!(
+        "velocity filter: noise left {off:.4} / {half:.4} / {full:.4} at eps 0 / 0.5 / 1; \
+         smooth field changed by {s16:.3e} / {s32:.3e} at 16 / 32 across (order {order:.2})"
+    );
+    assert!((off - 1.0).abs() < 1e-9, "no filter: noise left {off}");
+    // Measured: 0.8404 / 0.7064 (the fit passes the neighbours' share of white noise), and
+    // 4.66e-3 / 6.85e-4, order 2.77.
+    assert!(half < 0.845 && full < 0.71, "noise left {half} / {full}");
+    assert!(
+        s32 < 7e-4 && order > 2.7,
+        "smooth change {s32}, order {order}"
+    );
+}

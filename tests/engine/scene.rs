@@ -86,6 +86,16 @@ fn errors_name_the_field() {
         v["scheme"] = serde_json::json!({ k: bad });
         assert_eq!(field_of(v), format!("scheme.{k}"), "{k} = {bad}");
     }
+    for bad in [
+        serde_json::json!({"viscous": "incremental", "velocity_filter": -0.1}),
+        serde_json::json!({"viscous": "incremental", "velocity_filter": 11.0}),
+        // The filtered form filters all of v every step: a filter rate there is a mistake.
+        serde_json::json!({"velocity_filter": 0.3}),
+    ] {
+        let mut v = base();
+        v["scheme"] = bad.clone();
+        assert_eq!(field_of(v), "scheme.velocity_filter", "{bad}");
+    }
     let mut v = base();
     v["scheme"] = serde_json::json!({"contact_line": "sticky"});
     let e = Scene::from_value(v).unwrap_err();

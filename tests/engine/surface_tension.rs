@@ -229,7 +229,9 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
             "{t} {shift} {tv}"
         );
         // Kinetic-energy peaks of the first and the second half period (equal in the inviscid
-        // problem; viscous decay over half a period is below 1 % here).
+        // problem; in the viscous one the mode's amplitude damping, 0.517 1/s at nu = 1e-3 and
+        // ratio 1, from the two-fluid boundary layer, makes it exp(-2 x 0.517 x 0.18 s) = 0.83:
+        // the coarse runs damp too little, R/dx 24 reads 0.88, issue #3 note of session 18).
         let ke: Vec<f64> = rec
             .iter()
             .map(|r| r.get("kinetic_energy").unwrap_or(f64::NAN))
