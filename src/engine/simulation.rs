@@ -21,7 +21,7 @@ use super::pressure::{
     PressureInput, Projector,
 };
 use super::sparse::Csr;
-use super::surface_tension::{Curvature, Interface};
+use super::surface_tension::{Colour, Curvature, Interface};
 use super::timestep::{choose_dt, DtLimit};
 use super::viscous::{Viscous, ViscousInput};
 use super::wetting::{LineModel, Placement, Wetting};
@@ -827,6 +827,10 @@ impl Simulation {
                 crate::scene::CurvatureScheme::LevelSet => Curvature::LevelSet,
                 crate::scene::CurvatureScheme::Colour => Curvature::Colour,
             };
+            let colour = match self.scene.scheme.colour {
+                crate::scene::ColourScheme::Shepard => Colour::Shepard,
+                crate::scene::ColourScheme::Phase => Colour::Phase,
+            };
             self.interface.compute(
                 &self.parts,
                 &self.nb,
@@ -835,6 +839,7 @@ impl Simulation {
                 self.dx,
                 sigma,
                 method,
+                colour,
                 &mut self.force,
             );
             if line_force {

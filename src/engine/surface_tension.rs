@@ -1,4 +1,5 @@
-//! Continuum surface force (METHOD.md 5, 5a, 5b): F_s = sigma kappa G c~, with the curvature from
+//! Continuum surface force (METHOD.md 5, 5a, 5b): F_s = sigma kappa G c~ (c~ the Shepard mean of
+//! the phases, or with `"colour": "phase"` each particle's own phase), with the curvature from
 //! the carried signed distance phi (the default) or the textbook -div n of the smoothed colour
 //! (`"scheme": {"curvature": "colour"}`, kept so the report can show why it is not the default).
 //!
@@ -23,6 +24,16 @@ pub enum Curvature {
     LevelSet,
     /// -div n of the Shepard colour (METHOD.md 5, textbook; does not converge on clouds, 5a).
     Colour,
+}
+
+/// The colour c~ of the surface force sigma kappa G c~.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Colour {
+    /// Shepard mean of the fluid neighbours' 0/1 phase (smoothed over h).
+    Shepard,
+    /// Each fluid particle's own 0/1 phase (walls keep the Shepard mean of their fluid
+    /// neighbours: they carry no phase).
+    Phase,
 }
 
 /// Per-step interface fields.
@@ -59,6 +70,7 @@ impl Interface {
         dx: f64,
         sigma: f64,
         method: Curvature,
+        colour: Colour,
         force: &mut [Vec2],
     ) {
         let n = parts.len();
@@ -82,6 +94,13 @@ impl Interface {
             }
             *c = if w > 0.0 { s / w } else { 0.0 };
         });
+        if colour == Colour::Phase {
+            // Measured (issue #3 note, session 19): the oscillating drop's period error, first
+            // order in h / R, falls by a third (R/dx 12, nu 1e-3: +6.5 -> +4.4 %).
+            for (c, ph) in self.colour[nw..].iter_mut().zip(&parts.phase[nw..]) {
+                *c = if *ph != 0 { 1.0 } else { 0.0 };
+            }
+        }
         st.gradient(nb, &self.colour, &mut self.grad_colour);
         st.gradient(nb, &parts.phi, &mut self.grad_phi);
         let band = 2.0 * h + dx;

@@ -150,9 +150,15 @@ impl Viscous {
         if inp.incremental {
             self.explicit.resize(n, [0.0; 2]);
             self.explicit.par_iter_mut().enumerate().for_each(|(i, r)| {
-                let v = vn[i];
                 // Increment already in rhs (the lagged grad mu term), then (dt/rho) times
-                // mu lap v^n + grad mu . grad v^n.
+                // mu lap v^n + grad mu . grad v^n. With the filter, rhs - v is taken against the
+                // filtered v, on purpose: the correction eps (v^n - Q v^n) stays in the
+                // increment and the rows (an augmented fit, a low-pass) give back its resolved
+                // part, so the net filter is sharper than eps (I - Q). Measured against taking
+                // it from the unfiltered v^n: the oscillating drop at R/dx 16 over 2 periods
+                // +4.17 % (this) against +5.05 %; a Taylor-Green field's change 6.85e-4 against
+                // 1.11e-3 (noise left 0.71 against 0.56 at eps 1).
+                let v = vn[i];
                 *r = [inp.rhs[i][0] - v[0], inp.rhs[i][1] - v[1]];
                 if parts.is_wall(i) {
                     return;

@@ -333,6 +333,10 @@ pub struct Scheme {
     /// Curvature estimator of the surface force.
     #[serde(default)]
     pub curvature: CurvatureScheme,
+    /// The colour c~ whose least-squares gradient carries the surface force sigma kappa G c~:
+    /// the Shepard mean of the neighbours' phases (default) or each particle's own phase.
+    #[serde(default)]
+    pub colour: ColourScheme,
     /// Particle management (hole filling and merging) on or off.
     #[serde(default = "default_true")]
     pub particle_management: bool,
@@ -483,6 +487,7 @@ impl Default for Scheme {
         Self {
             pressure: PressureScheme::default(),
             curvature: CurvatureScheme::default(),
+            colour: ColourScheme::default(),
             particle_management: true,
             solver_tolerance: None,
             shifting: default_shifting(),
@@ -519,6 +524,20 @@ pub enum CurvatureScheme {
     LevelSet,
     /// -div n of the smoothed colour (textbook; does not converge on clouds).
     Colour,
+}
+
+/// The colour c~ of the surface force F_s = sigma kappa G c~ (METHOD.md 5), 1 in the
+/// non-background phases; either choice makes F_s an exact discrete gradient where kappa is
+/// constant, so the compatible projection balances it.
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ColourScheme {
+    /// The Shepard (kernel-weighted) mean of the fluid neighbours' 0/1 phase: a second
+    /// smoothing over h on top of G's, so the force is spread over about 2 h.
+    #[default]
+    Shepard,
+    /// The particle's own 0/1 phase: the force spread over G's reach alone.
+    Phase,
 }
 
 /// A validation case: the exact answer is computed from the scene's own parameters.

@@ -388,8 +388,16 @@ fn presets() -> Vec<Preset> {
                     // correction): a full re-initialisation at once stiffens the restoring
                     // force in one step and pumped energy into the mode (+17-50 % per period
                     // at R/dx 12-8; see `scheme.reinit_relaxation`).
+                    // The surface force on each particle's own phase (`scheme.colour`): the
+                    // Shepard colour's second smoothing over h made the period's first-order
+                    // error a third larger (R/dx 12, nu 1e-3: +6.5 against +4.4 % of the
+                    // viscous mode in the box). The velocity filter (`scheme.velocity_filter`)
+                    // keeps the particle-scale noise of the incremental form from growing
+                    // (without it R/dx 12 gains 15 % kinetic energy per period and R/dx 24
+                    // diverged at 0.8 periods). Issue #3 note of session 19.
                     "scheme": {"viscous": "incremental", "shifting": 0.1,
-                               "reinit_threshold": 0.0, "reinit_relaxation": 0.1},
+                               "reinit_threshold": 0.0, "reinit_relaxation": 0.1,
+                               "colour": "phase", "velocity_filter": 0.3},
                     "case": {"type": "oscillating_drop"}
                 })
             },

@@ -407,6 +407,12 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
                 "applies to the incremental viscous form only (the filtered form filters all of v every step); set scheme.viscous to \"incremental\" or the filter to 0",
             );
         }
+        if f > 0.0 && !s.phases.iter().any(|p| p.viscosity > 0.0) {
+            return err(
+                "scheme.velocity_filter",
+                "acts before the viscous predictor, and no phase has a viscosity (there is none); give a phase a viscosity or set the filter to 0",
+            );
+        }
     }
     finite("scheme.shifting", s.scheme.shifting)?;
     if !(0.0..=2.0).contains(&s.scheme.shifting) {

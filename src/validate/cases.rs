@@ -118,6 +118,9 @@ struct Plan {
     square: Vec<f64>,
     square_end: f64,
     oscillating: Vec<f64>,
+    /// The nu = 1e-3 drop's resolutions: the 2 % target needs R/dx 24 (about 25 min on one
+    /// core), over the viscous case's budget.
+    oscillating_inviscid: Vec<f64>,
     rayleigh_taylor: Vec<f64>,
     sessile: Vec<f64>,
     sessile_angles: Vec<f64>,
@@ -160,7 +163,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             "Oscillating drop, mode 2, 5 % amplitude, nu = 1e-3, 1.1 periods: 2D inviscid period",
             0.001,
             1.1,
-            &plan.oscillating,
+            &plan.oscillating_inviscid,
             vec![
                 metric("period", Unit::Relative, 0.02, "#3: period within 2 % (goal 0.5 %)"),
                 metric(
@@ -265,6 +268,7 @@ pub fn full_cases() -> Vec<CaseSpec> {
         square: vec![6.0, 8.0, 10.0],
         square_end: 1.0,
         oscillating: vec![8.0, 10.0, 12.0],
+        oscillating_inviscid: vec![8.0, 10.0, 12.0, 24.0],
         rayleigh_taylor: vec![24.0, 36.0, 48.0, 64.0],
         sessile: vec![8.0, 10.0, 12.0],
         sessile_angles: SESSILE_ANGLES.to_vec(),
@@ -282,6 +286,7 @@ pub fn quick_cases() -> Vec<CaseSpec> {
         square: vec![4.0, 5.0, 6.0],
         square_end: 0.5,
         oscillating: vec![6.0, 7.0, 8.0],
+        oscillating_inviscid: vec![6.0, 7.0, 8.0],
         rayleigh_taylor: vec![16.0, 20.0, 24.0],
         sessile: vec![8.0, 9.0, 10.0],
         sessile_angles: vec![30.0, 90.0, 150.0],

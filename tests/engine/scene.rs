@@ -96,6 +96,12 @@ fn errors_name_the_field() {
         v["scheme"] = bad.clone();
         assert_eq!(field_of(v), "scheme.velocity_filter", "{bad}");
     }
+    // Inviscid: there is no viscous predictor for the filter to act before.
+    let mut v = base();
+    v["phases"][0]["viscosity"] = serde_json::json!(0.0);
+    v["phases"][1]["viscosity"] = serde_json::json!(0.0);
+    v["scheme"] = serde_json::json!({"viscous": "incremental", "velocity_filter": 0.3});
+    assert_eq!(field_of(v), "scheme.velocity_filter", "inviscid");
     let mut v = base();
     v["scheme"] = serde_json::json!({"contact_line": "sticky"});
     let e = Scene::from_value(v).unwrap_err();
@@ -191,4 +197,26 @@ fn a_simulation_is_validated_against_the_limits_it_is_given() {
         ..Limits::default()
     };
     assert!(meniscus::Simulation::with_limits(&scene, &limits).is_ok());
+}
+
+#[test]
+fn the_velocity_filter_time_is_the_capillary_or_else_the_viscous_time_at_the_spacing() {
+    use meniscus::engine::timestep::filter_time;
+    let dx = 0.05;
+    // Surface tension: t_c = sqrt(rho_mean dx^3 / (2 pi sigma)), rho_mean = (1 + 2) / 2.
+    let mut v = base();
+    v["surface_tension"] = serde_json::json!(0.5);
+    let s = Scene::from_value(v).unwrap();
+    let tc = (1.5 * dx * dx * dx / (2.0 * std::f64::consts::PI * 0.5)).sqrt();
+    let t = filter_time(&s, dx).expect("capillary time");
+    assert!((t / tc - 1.0).abs() < 1e-12, "{t} vs {tc}");
+    // No surface tension: dx^2 / nu_max, nu_max = max(0.1 / 1, 0.1 / 2).
+    let s = Scene::from_value(base()).unwrap();
+    let t = filter_time(&s, dx).expect("viscous time");
+    assert!((t / (dx * dx / 0.1) - 1.0).abs() < 1e-12, "{t}");
+    // Neither: no time scale (and validation refuses a filter there).
+    let mut v = base();
+    v["phases"][0]["viscosity"] = serde_json::json!(0.0);
+    v["phases"][1]["viscosity"] = serde_json::json!(0.0);
+    assert_eq!(filter_time(&Scene::from_value(v).unwrap(), dx), None);
 }

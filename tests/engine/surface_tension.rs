@@ -44,6 +44,22 @@ fn static_drop_density_ratio_1000() {
     assert!(ca < 5e-5, "Ca {ca:e}");
 }
 
+#[test]
+fn the_phase_colour_holds_a_static_drop_as_the_shepard_colour_does() {
+    // `scheme.colour` "phase": F = sigma kappa G c with c each particle's own 0/1 phase is as
+    // much a discrete gradient as with the Shepard colour, so the compatible projection balances
+    // it. Measured at R/dx 10: +0.067 %, Ca 6e-6 (Shepard +0.053 %, 5e-6); ratio 1000: +0.072 %,
+    // Ca 1.1e-5 (Shepard +0.063 %, 1.2e-5).
+    let phase = ("scheme.colour", "\"phase\"");
+    let (dp, ca, area) = drop(&[phase]);
+    assert!(dp.abs() < 1e-3, "pressure jump error {dp}");
+    assert!(ca < 1e-5, "Ca {ca:e}");
+    assert!(area.abs() < 3e-3, "area {area}");
+    let (dp, ca, _) = drop(&[phase, ("density_out", "0.001")]);
+    assert!(dp.abs() < 1e-3, "ratio 1000: pressure jump error {dp}");
+    assert!(ca < 2e-5, "ratio 1000: Ca {ca:e}");
+}
+
 /// Density ratio 1000 and gas viscosity 0.02 of the liquid's (METHOD.md 5c), La = 12000 on the
 /// drop.
 const WATER_AIR: [(&str, &str); 4] = [
@@ -199,8 +215,13 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
     // ratio 0.93 / 0.98 / 0.98. First order, proportional to the neighbour radius (R/dx = 10,
     // full re-initialisation, h = 2.5 / 3 / 3.5 dx: +11.6 / +13.8 / +17.4 %): the tangential
     // velocity, which jumps across the inviscid interface, is smeared over the +-h stencil
-    // (added inertia). Ratio 100, R/dx = 10: +4.6 % (full: +4.2 %). This asserts today's figures,
-    // the order and the energy.
+    // (added inertia). Ratio 100, R/dx = 10: +4.6 % (full: +4.2 %). Session 19: the force on
+    // each particle's own phase (`scheme.colour` "phase", not the Shepard colour's second
+    // smoothing over h) and the velocity filter 0.3 (the preset's now): R/dx 8 / 10 / 12
+    // +11.7 / +9.3 / +7.9 % (against the scene's exact period +8.1 / +5.7 / +4.4 %, Shepard
+    // +11.0 / +7.8 / +6.5), ratio 100 at R/dx 10 +2.1 % (+2.0 % against its exact period),
+    // energy-peak ratio 0.86 / 0.95 / 0.93. This asserts today's figures, the order and the
+    // energy.
     let run = |rho_out: &str, res: &str| {
         let (s, rec, _) = run_scene(&preset(
             "oscillating-drop",
@@ -231,7 +252,9 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
         // Kinetic-energy peaks of the first and the second half period (equal in the inviscid
         // problem; in the viscous one the mode's amplitude damping, 0.517 1/s at nu = 1e-3 and
         // ratio 1, from the two-fluid boundary layer, makes it exp(-2 x 0.517 x 0.18 s) = 0.83:
-        // the coarse runs damp too little, R/dx 24 reads 0.88, issue #3 note of session 18).
+        // the coarse runs damp too little, R/dx 24 reads 0.88, issue #3 note of session 18; the
+        // bound was 0.9..1.05 before session 19, which excluded the exact 0.83: R/dx 8 now reads
+        // 0.86, and the upper bound still catches the noise's energy growth).
         let ke: Vec<f64> = rec
             .iter()
             .map(|r| r.get("kinetic_energy").unwrap_or(f64::NAN))
@@ -245,16 +268,16 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
         );
         assert!(t.is_finite(), "period error {t}");
         assert!(
-            (0.9..1.05).contains(&ratio),
+            (0.85..1.05).contains(&ratio),
             "energy-peak ratio {ratio} (R/dx {res}, outer density {rho_out})"
         );
         (t, tv)
     };
     let ((e8, _), (e10, v10)) = (run("1", "8"), run("1", "10"));
-    assert!(e10.abs() < 0.12, "ratio 1, R/dx 10: period error {e10}");
-    // Against the scene's exact period: +7.80 % (the 2 % target NOT met).
+    assert!(e10.abs() < 0.095, "ratio 1, R/dx 10: period error {e10}");
+    // Against the scene's exact period: +5.67 % (the 2 % target NOT met at this resolution).
     assert!(
-        v10.abs() < 0.08,
+        v10.abs() < 0.058,
         "ratio 1, R/dx 10: {v10} from the viscous period in the box"
     );
     let order = (e8 / e10).ln() / (10.0f64 / 8.0).ln();
@@ -263,7 +286,10 @@ fn oscillating_drop_period_at_density_ratios_1_and_100() {
         "period error order {order} (R/dx 8: {e8}, 10: {e10})"
     );
     let (e100, _) = run("0.01", "10");
-    assert!(e100.abs() < 0.05, "ratio 100, R/dx 10: period error {e100}");
+    assert!(
+        e100.abs() < 0.022,
+        "ratio 100, R/dx 10: period error {e100}"
+    );
 }
 
 #[test]
@@ -274,7 +300,8 @@ fn oscillating_drop_with_a_resolved_viscous_layer_takes_the_viscous_period() {
     // 0.3245 s; amplitude damping 4.90 1/s). Measured: +1.24 % (R/dx 10 / 12: +2.36 / +1.74 %;
     // ratio 100 at R/dx 10: +3.1 %); against nu = 1e-3, whose layer is under a spacing: +7.8 %
     // at R/dx 10. Before the period counted crossings and extrema apart, the damped extrema's
-    // shift read -5.0 % here.
+    // shift read -5.0 % here. Session 19 (the preset's phase colour and velocity filter):
+    // +0.46 % (Shepard colour with the filter +2.14, without it +1.24).
     let (s, _, _) = run_scene(&preset(
         "oscillating-drop",
         &[
@@ -291,7 +318,7 @@ fn oscillating_drop_with_a_resolved_viscous_layer_takes_the_viscous_period() {
     assert!((exact - 0.40626).abs() < 1e-4, "exact period {exact}");
     let e = error_of(&s, "period_viscous_box");
     eprintln!("oscillating drop, nu 0.05, R/dx 8: {e:+.3e} from the viscous period");
-    assert!(e.abs() < 0.015, "period error {e} against the viscous mode");
+    assert!(e.abs() < 0.006, "period error {e} against the viscous mode");
 }
 
 #[test]
