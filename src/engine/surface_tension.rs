@@ -79,8 +79,15 @@ impl Interface {
         self.kappa.resize(n, 0.0);
         self.grad_colour.resize(n, [0.0; 2]);
         self.grad_phi.resize(n, [0.0; 2]);
-        // Shepard colour over fluid neighbours (walls carry none).
+        // Shepard colour over fluid neighbours (walls carry none), or the particle's phase.
         self.colour.par_iter_mut().enumerate().for_each(|(i, c)| {
+            // `colour: phase`: a fluid particle takes its own phase (measured, issue #3 note of
+            // session 19: the oscillating drop's first-order period error falls by a third,
+            // R/dx 12, nu 1e-3: +6.5 -> +4.4 %); walls carry no phase and keep the mean.
+            if colour == Colour::Phase && i >= nw {
+                *c = if parts.phase[i] != 0 { 1.0 } else { 0.0 };
+                return;
+            }
             let (mut s, mut w) = (0.0, 0.0);
             for e in nb.range(i) {
                 let j = nb.index[e] as usize;
@@ -94,13 +101,6 @@ impl Interface {
             }
             *c = if w > 0.0 { s / w } else { 0.0 };
         });
-        if colour == Colour::Phase {
-            // Measured (issue #3 note, session 19): the oscillating drop's period error, first
-            // order in h / R, falls by a third (R/dx 12, nu 1e-3: +6.5 -> +4.4 %).
-            for (c, ph) in self.colour[nw..].iter_mut().zip(&parts.phase[nw..]) {
-                *c = if *ph != 0 { 1.0 } else { 0.0 };
-            }
-        }
         st.gradient(nb, &self.colour, &mut self.grad_colour);
         st.gradient(nb, &parts.phi, &mut self.grad_phi);
         let band = 2.0 * h + dx;
