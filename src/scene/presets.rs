@@ -551,6 +551,12 @@ fn presets() -> Vec<Preset> {
                     "time": {"end": end, "cfl": 0.2},
                     "output": {"interval": end / 40.0},
                     "jitter": 0.1,
+                    // A moving contact line clumps the cloud next to it: particle shifting
+                    // keeps the level-set wall condition arriving (R0/dx 10, seeds 0..5: 60
+                    // deg 6 of 6 within 2 deg, 120 deg 4 of 6, against 1 and 2 of 6 without)
+                    // and the stabilised projection keeps the shifted cloud's near-null
+                    // pressure modes down (issue #4 note, session 20).
+                    "scheme": {"shifting": 0.1, "pressure_stabilisation": 0.01},
                     "case": {"type": "sessile_drop"}
                 });
                 if g > 0.0 {

@@ -104,6 +104,14 @@ fn sessile(theta: &str) -> meniscus::engine::run::Summary {
     run_sessile(&[("theta", theta), ("resolution", "10"), ("end_times", "6")])
 }
 
+/// The `sessile-drop` preset's scheme before session 20: no particle shifting, no stabilised
+/// projection. The tests that measured it keep it, so their bounds still guard that scheme
+/// (still a user's choice); the preset's own scheme has its own assertions next to them.
+const UNSHIFTED: &[(&str, &str)] = &[
+    ("scheme.shifting", "0"),
+    ("scheme.pressure_stabilisation", "0"),
+];
+
 /// A `sessile-drop` preset run with these parameters; it must complete and run the wall stage.
 fn run_sessile(sets: &[(&str, &str)]) -> meniscus::engine::run::Summary {
     use meniscus::engine::run::Status;
@@ -122,8 +130,9 @@ fn run_sessile(sets: &[(&str, &str)]) -> meniscus::engine::run::Summary {
 
 #[test]
 fn sessile_drop_90_stays_a_half_disc() {
-    // Measured: angles -0.17 / -0.15 deg, height-width -0.09 deg, width +0.15 %, height -0.01 %,
-    // area -0.18 %.
+    // Measured (the preset's scheme, shifting 0.1 and tau 0.01): angles -0.14 / -0.11 deg,
+    // height-width -0.06 deg, width +0.10 %, height -0.01 %, area -0.14 % (unshifted: -0.17 /
+    // -0.15, -0.09 deg, +0.15 %, -0.01 %, -0.18 %).
     let s = sessile("90");
     super::support::assert_errors_within(
         &s,
@@ -141,17 +150,19 @@ fn sessile_drop_90_stays_a_half_disc() {
 fn sessile_drop_spreads_from_90_to_60() {
     // The contact line moves from the half-disc to the 60 deg cap. Targets: within 2 deg, width
     // and height within 2 %, area within 1 %, left and right within 1 deg. Measured at
-    // R0/dx = 10: +1.97 / +1.22 deg, height-width +1.46 deg, width -1.5 %, height +1.4 %,
-    // area -0.25 % (another jitter seed: +0.67 / +0.44 deg).
+    // R0/dx = 10 with the preset's scheme (shifting 0.1, tau 0.01): -0.27 / -0.01 deg,
+    // height-width -0.27 deg, width +0.40 %, height -0.14 %, area +0.27 % (unshifted: +1.97 /
+    // +1.22 deg, +1.46 deg, -1.5 %, +1.4 %, -0.25 %; over seeds 0..5 it reached 2 deg in 1 of
+    // 6, the preset's scheme in 6 of 6).
     let s = sessile("60");
     super::support::assert_errors_within(
         &s,
         &[
-            ("contact_angle_left", 2.3),
-            ("contact_angle_right", 2.3),
-            ("contact_angle_height_width", 1.8),
-            ("base_width", 0.02),
-            ("height", 0.02),
+            ("contact_angle_left", 1.0),
+            ("contact_angle_right", 1.0),
+            ("contact_angle_height_width", 1.0),
+            ("base_width", 0.01),
+            ("height", 0.01),
             ("liquid_area", 0.005),
         ],
     );
@@ -163,11 +174,14 @@ fn sessile_drop_spreads_from_90_to_60() {
 
 #[test]
 fn sessile_drop_dewets_from_90_to_120() {
-    // Targets as at 60 deg; NOT met at R0/dx = 10: measured -3.80 / -1.70 deg (the line
-    // overshoots and the cloud near it clumps, nn_min 0.58 dx), height-width -2.9 deg, width
-    // +4.2 %, height -1.6 %, area -0.05 %. From a 120 deg start the cap stays within
-    // 0.3 deg. This asserts today's figures.
-    let s = sessile("120");
+    // The unshifted scheme (the preset's before session 20; the preset's own is asserted over
+    // seeds below). Targets as at 60 deg; NOT met at R0/dx = 10: measured -3.80 / -1.70 deg
+    // (the line overshoots and the cloud near it clumps, nn_min 0.58 dx), height-width
+    // -2.9 deg, width +4.2 %, height -1.6 %, area -0.05 %. From a 120 deg start the cap stays
+    // within 0.3 deg. This asserts today's figures.
+    let mut sets = vec![("theta", "120"), ("resolution", "10"), ("end_times", "6")];
+    sets.extend_from_slice(UNSHIFTED);
+    let s = run_sessile(&sets);
     super::support::assert_errors_within(
         &s,
         &[
@@ -209,8 +223,9 @@ fn sessile_caps_at_30_and_150_hold_their_angle() {
     // (R0/dx = 14, 4 reference times): the drop must stay the cap it is. From a half-disc the
     // line does NOT reach 30 or 150 deg yet (issue #4 note: at R0/dx = 10 a 30 deg drop is
     // thinner than 2 h, a 150 deg base narrower than 2.5 h; the moving line stalls or clumps).
-    // Measured: 30: -0.01 / -0.00 deg, width and height 1e-4, area -0.04 %; 150: +0.62 /
-    // +0.56 deg, width -1.9 %, height +0.2 %, area -0.16 %.
+    // Measured (the preset's scheme; unshifted the same to 0.02 deg and 0.01 %): 30: -0.01 /
+    // -0.00 deg, width and height 1e-4, area -0.04 %; 150: +0.61 / +0.53 deg, width -1.9 %,
+    // height +0.2 %, area -0.16 %.
     for theta in ["30", "150"] {
         let s = run_sessile(&[
             ("theta", theta),
@@ -283,7 +298,21 @@ fn check_over_seeds(
 
 /// `check_over_seeds` for `scheme.contact_line = "extended"`.
 fn check_extended(theta: &str, seeds: u64, tol: f64, min_within: usize, area: f64) {
-    check_over_seeds("extended", theta, seeds, &[], tol, min_within, area);
+    // As measured: shifting 0.1 without the stabilised projection.
+    let sets = &[("scheme.pressure_stabilisation", "0")];
+    check_over_seeds("extended", theta, seeds, sets, tol, min_within, area);
+}
+
+#[test]
+fn sessile_preset_reaches_60_and_120_degrees_over_seeds() {
+    // The preset's scheme (the level-set wall condition, `contact_line` fitted, with shifting
+    // 0.1 and tau 0.01) from the half-disc at R0/dx = 10, seeds 0..2. Measured over seeds
+    // 0..5 (worse side): 60: 0.27, 0.62, 0.68, 1.25, 1.24, 1.50 deg, area +0.17 .. +0.30 %;
+    // 120: 0.58, 1.31, 2.98, 5.71, 1.82, 1.83 deg, area -0.50 .. -0.61 % (unshifted: 60 1 of
+    // 6 within 2 deg, 120 2 of 6, one of each diverged).
+    check_over_seeds("fitted", "60", 3, &[], 1.0, 3, 0.004);
+    let runs = check_over_seeds("fitted", "120", 3, &[], 1.5, 2, 0.007);
+    assert!(runs.iter().all(|r| r.0 < 3.5), "{runs:?}");
 }
 
 #[test]
@@ -410,7 +439,7 @@ fn water_air_sessile_drops_at_30_and_90_hold() {
             ("liquid_area", 0.002),
         ],
     );
-    let s = water_air_sessile("90", &[]);
+    let s = water_air_sessile("90", UNSHIFTED);
     super::support::assert_errors_within(
         &s,
         &[
@@ -421,13 +450,27 @@ fn water_air_sessile_drops_at_30_and_90_hold() {
             ("liquid_area", 0.003),
         ],
     );
+    // The preset's scheme (shifting 0.1, tau 0.01; the 30 deg cap above is run with it).
+    // Measured: -1.66 / -0.76 deg, width +1.40 %, height -0.80 %, area -0.15 %.
+    let s = water_air_sessile("90", &[]);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 2.0),
+            ("contact_angle_right", 1.2),
+            ("base_width", 0.016),
+            ("height", 0.01),
+            ("liquid_area", 0.003),
+        ],
+    );
 }
 
 #[test]
 fn water_air_sessile_drop_at_150_holds() {
     // R0/dx = 14 (at 10 the 150 deg base is narrower than 2.5 h and the drop lifts off, as at
-    // equal densities), 4 capillary times. Measured: +0.35 / +0.35 deg, width -0.95 %,
-    // height +0.01 %, area -0.16 %.
+    // equal densities), 4 capillary times. Measured with the preset's scheme: +0.43 / +0.16
+    // deg, width -0.81 %, height +0.02 %, area -0.16 % (unshifted: +0.35 / +0.35 deg, -0.95 %,
+    // +0.01 %, -0.16 %).
     let s = water_air_sessile("150", &[("resolution", "14"), ("end_times", "4")]);
     super::support::assert_errors_within(
         &s,
@@ -447,8 +490,9 @@ fn sessile_drop_at_bond_1_takes_the_young_laplace_shape() {
     // times: the Young-Laplace shape of the same area (CASES.md first integral; width 2.269 R0,
     // height 0.883 R0). Under gravity the errors take the local angle and the interface's own
     // wall points: the circles fitted away from the wall read 74 deg and a base 7-11 % wide
-    // (the validation report's "no" before session 10). Measured: local angles -0.10 / +0.83
-    // deg, width +0.73 %, height -0.80 %, contour area -0.40 % (R0/dx 8: -1.6 / -1.4 deg,
+    // (the validation report's "no" before session 10). Measured with the preset's scheme:
+    // local angles -0.49 / -0.91 deg, width +1.13 %, height -0.98 %, contour area -0.31 %
+    // (unshifted: -0.10 / +0.83 deg, +0.73 %, -0.80 %, -0.40 %; R0/dx 8: -1.6 / -1.4 deg,
     // +5.7 %, -2.6 %; 12: -0.76 / -0.90 deg, +1.1 %, -0.90 %).
     let s = run_sessile(&[
         ("theta", "90"),
@@ -506,8 +550,12 @@ fn water_air_drop_of_1_mm_under_gravity() {
     // fit does not apply to a drop flattened by gravity; the local angle at the contact line
     // and the interface's own wall points do (the case's errors use them under gravity).
     // Measured: height +0.03 %, width -0.16 % (the circles' wall points: +0.8 %), local angles
-    // -1.43 / -0.71 deg (circle fit 57.9 / 58.1 deg), contour area -0.22 %.
-    let s = water_air_sessile("60", &[("bond", "0.136")]);
+    // -1.43 / -0.71 deg (circle fit 57.9 / 58.1 deg), contour area -0.22 %: the unshifted
+    // scheme. The drop still oscillates at 5 capillary times (height 0.766 - 0.788 mm over the
+    // last three), so the figure is read at a phase of that oscillation.
+    let mut sets = vec![("bond", "0.136")];
+    sets.extend_from_slice(UNSHIFTED);
+    let s = water_air_sessile("60", &sets);
     super::support::assert_errors_within(
         &s,
         &[
@@ -523,4 +571,18 @@ fn water_air_drop_of_1_mm_under_gravity() {
         let a = v["final"][k].as_f64().expect(k);
         assert!((a - 60.0).abs() < 2.0, "{k} {a}");
     }
+    // The preset's scheme (shifting 0.1, tau 0.01). Measured: height +1.33 %, width -1.12 %,
+    // local angles -0.88 / -0.27 deg, contour area -0.16 % (the 3 % target met; the
+    // oscillation's phase at the end differs from the unshifted run's).
+    let s = water_air_sessile("60", &[("bond", "0.136")]);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("height", 0.017),
+            ("base_width", 0.014),
+            ("contact_angle_left", 1.2),
+            ("contact_angle_right", 0.6),
+            ("liquid_area", 0.003),
+        ],
+    );
 }
