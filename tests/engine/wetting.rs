@@ -426,8 +426,9 @@ fn water_air_sessile_drops_at_30_and_90_hold() {
     // Issue #7: water/air sessile drops must complete. Caps started at equilibrium, R0/dx = 10.
     // Before the capillary step carried sqrt(rho_mean / rho_max), the 90 deg drop grew a
     // gas-side current (max|v| 0.005 -> 0.14 m/s) and blew up after ~1100 steps. Measured:
-    // 30: -0.016 / -0.014 deg, width 1e-4, height -3e-4, area -0.07 %, max|v| 1.5e-4 m/s;
-    // 90: +1.10 / +0.25 deg, width -0.8 %, height +0.4 %, area -0.18 %, max|v| 0.019 m/s.
+    // 30 with the preset's scheme: -0.02 / -0.01 deg, width +2e-4, height -3e-4, area -0.07 %
+    // (unshifted -0.016 / -0.014 deg, 1e-4, -3e-4, -0.07 %, max|v| 1.5e-4 m/s); 90 unshifted:
+    // +1.10 / +0.25 deg, width -0.8 %, height +0.4 %, area -0.18 %, max|v| 0.019 m/s.
     let s = water_air_sessile("30", &[]);
     super::support::assert_errors_within(
         &s,
