@@ -216,6 +216,20 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             ],
         ));
     }
+    // Issue #4 case 4: the 60 deg drop on the side walls and the ceiling (the same physics
+    // rotated), with the preset's scheme; only in plans that sweep 60 deg.
+    if plan.sessile_angles.contains(&60.0) {
+        for (name, side) in [("xmin", 0), ("xmax", 1), ("ceiling", 3)] {
+            let wall = ["x_min wall", "x_max wall", "", "ceiling"][side];
+            v.push(sessile_case(
+                &plan,
+                60.0,
+                &format!("sessile-{name}"),
+                &format!(", on the {wall} (the floor's case rotated)"),
+                &[("side", json!(side))],
+            ));
+        }
+    }
     v.push(CaseSpec {
         id: "sessile-gravity".into(),
         title: format!(
