@@ -175,6 +175,7 @@ async function select(id) {
   let job;
   try { job = await api(`/api/v1/jobs/${id}`); } catch (e) { $("view-status").textContent = e.message; return; }
   setStatus(job.status);
+  showWarnings(job);
   const finished = !["queued", "running"].includes(job.status);
   const proto = location.protocol === "https:" ? "wss" : "ws";
   const tok = $("token").value.trim();
@@ -190,10 +191,21 @@ async function select(id) {
     const msg = JSON.parse(ev.data);
     if (msg.type === "meta") { state.meta = msg; draw(); }
     else if (msg.type === "diagnostics") { state.diags.push(msg); updatePlots(); }
-    else if (msg.type === "status") { setStatus(msg.status); state.finished = true; loadFrames(id); refreshJobs(); }
+    else if (msg.type === "status") {
+      setStatus(msg.status); state.finished = true; loadFrames(id); refreshJobs();
+      api(`/api/v1/jobs/${id}`).then((j) => { if (state.jobId === id) showWarnings(j); }).catch(() => {});
+    }
   };
 }
 function setStatus(s) { const b = $("view-status"); b.textContent = s; b.className = "badge " + s; }
+// The run summary's warnings (engine::quality): a completed run whose numbers are doubtful.
+function showWarnings(job) {
+  const b = $("view-warnings");
+  const w = (job && job.summary && job.summary.warnings) || [];
+  b.hidden = w.length === 0;
+  b.textContent = w.length ? `${w.length} warning${w.length > 1 ? "s" : ""}: ${w.map((x) => x.code).join(", ")}` : "";
+  b.title = w.map((x) => `${x.code} (t = ${x.time.toExponential(3)} s): ${x.message}`).join("\n\n");
+}
 async function loadFrames(id) {
   try {
     const list = await api(`/api/v1/jobs/${id}/frames`);

@@ -2,8 +2,9 @@
 //! uninterrupted one: the state includes the warm starts and the matrices the pressure
 //! preconditioner was factored from (its factorisation is rebuilt bit for bit on restore).
 //!
-//! Layout: magic `MNSCKPT5`, then little-endian fields in a fixed order; the scene as JSON.
-//! `MNSCKPT4` (the same without the LU precision, which was then always double) is still read.
+//! Layout: magic `MNSCKPT6`, then little-endian fields in a fixed order; the scene as JSON.
+//! `MNSCKPT5` (the same without the warnings tracker at the end, which then starts afresh) and
+//! `MNSCKPT4` (also without the LU precision, which was then always double) are still read.
 
 use crate::scene::Scene;
 
@@ -16,8 +17,10 @@ use super::sparse::Csr;
 use super::timestep::DtLimit;
 use super::{EngineError, Simulation};
 
-const MAGIC: &[u8; 8] = b"MNSCKPT5";
-/// The previous layout (no LU precision: its nested-dissection LUs were double), still read.
+const MAGIC: &[u8; 8] = b"MNSCKPT6";
+/// The previous layout (no warnings tracker), still read.
+const MAGIC_V5: &[u8; 8] = b"MNSCKPT5";
+/// The layout before (no LU precision: its nested-dissection LUs were double), still read.
 const MAGIC_V4: &[u8; 8] = b"MNSCKPT4";
 
 struct W(Vec<u8>);
@@ -181,6 +184,25 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
             Precision::Single => 1,
         });
     }
+    // The warnings tracker (engine::quality): the start's areas, the walls touched, and what
+    // was seen.
+    let q = &sim.quality;
+    w.f64(q.initial_area.unwrap_or(f64::NAN));
+    w.f64(q.initial_contour.unwrap_or(f64::NAN));
+    w.u64(
+        q.touched
+            .iter()
+            .enumerate()
+            .map(|(k, &t)| (t as u64) << k)
+            .sum(),
+    );
+    w.u64(q.seen.len() as u64);
+    for x in &q.seen {
+        w.bytes(x.code.as_bytes());
+        w.bytes(x.message.as_bytes());
+        w.f64(x.time);
+        w.bytes(x.side.as_deref().unwrap_or("").as_bytes());
+    }
     w.0
 }
 
@@ -199,9 +221,10 @@ pub fn restore_with_limits(
     limits: &crate::scene::Limits,
 ) -> Result<Simulation, EngineError> {
     let mut r = Rd(bytes);
-    let v4 = match r.take(8)? {
-        m if m == MAGIC => false,
-        m if m == MAGIC_V4 => true,
+    let (v4, v5) = match r.take(8)? {
+        m if m == MAGIC => (false, false),
+        m if m == MAGIC_V5 => (false, true),
+        m if m == MAGIC_V4 => (true, true),
         _ => return Err(EngineError::Checkpoint("not a meniscus checkpoint".into())),
     };
     let scene: Scene = serde_json::from_slice(r.bytes()?)
@@ -349,6 +372,34 @@ pub fn restore_with_limits(
     let first = read_solver()?;
     let second = read_solver()?;
     sim.restore_solver([first, second])?;
+    if !v5 {
+        let text = |b: &[u8]| -> Result<String, EngineError> {
+            String::from_utf8(b.to_vec())
+                .map_err(|_| EngineError::Checkpoint("warning text".into()))
+        };
+        let area = r.f64()?;
+        sim.quality.initial_area = area.is_finite().then_some(area);
+        let contour = r.f64()?;
+        sim.quality.initial_contour = contour.is_finite().then_some(contour);
+        let mask = r.u64()?;
+        sim.quality.touched = [0, 1, 2, 3].map(|k| mask >> k & 1 == 1);
+        let count = r.u64()?;
+        if count > 64 {
+            return Err(EngineError::Checkpoint("too many warnings".into()));
+        }
+        for _ in 0..count {
+            let code = text(r.bytes()?)?;
+            let message = text(r.bytes()?)?;
+            let time = r.f64()?;
+            let side = text(r.bytes()?)?;
+            sim.quality.seen.push(super::quality::Warning {
+                code,
+                message,
+                time,
+                side: (!side.is_empty()).then_some(side),
+            });
+        }
+    }
 
     Ok(sim)
 }

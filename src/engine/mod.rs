@@ -14,6 +14,7 @@ pub mod ordering;
 pub mod particles;
 pub mod poisson;
 pub mod pressure;
+pub mod quality;
 pub mod run;
 pub mod simulation;
 pub mod sparse;

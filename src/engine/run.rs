@@ -94,6 +94,9 @@ pub struct Summary {
     /// and a container's meniscus depth (a fraction of the box width).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub errors: Option<Record>,
+    /// What makes a completed run's numbers doubtful (`engine::quality`); absent when none.
+    #[serde(skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<super::quality::Warning>,
 }
 
 /// The final record's numbers, plus the circle-fit contact angles grouped as
@@ -138,6 +141,9 @@ pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
         last: &mut Option<(Record, CaseValues)>,
     ) -> Result<(), String> {
         let (rec, cv) = record(sim);
+        let mut quality = std::mem::take(&mut sim.quality);
+        quality.observe(sim, &rec);
+        sim.quality = quality;
         let k = sim.next_output;
         obs.output(sim, k, &rec)?;
         sim.next_output += 1;
@@ -226,6 +232,7 @@ pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
         final_,
         analytic: has_case.then_some(cv.analytic),
         errors: has_case.then_some(cv.errors),
+        warnings: sim.quality.warnings(),
     }
 }
 
@@ -255,5 +262,6 @@ pub fn not_started(scene: &crate::scene::Scene, err: &EngineError) -> Summary {
         final_: Record::default(),
         analytic: None,
         errors: None,
+        warnings: Vec::new(),
     }
 }

@@ -146,6 +146,8 @@ pub struct Simulation {
     /// drop's viscous normal mode, a root search of ~15 ms), computed at the first record and
     /// reused; derived, so not checkpointed.
     pub case_constants: Option<Vec<(&'static str, f64)>>,
+    /// The run's warnings (resolution, lost contact lines, areas), checked at every record.
+    pub quality: super::quality::Quality,
     /// Buffers of particle shifting, reused across steps.
     shift_scratch: super::management::ShiftScratch,
     phase_rho: Vec<f64>,
@@ -272,6 +274,7 @@ impl Simulation {
             next_output: 0,
             history: Vec::new(),
             case_constants: None,
+            quality: Default::default(),
             shift_scratch: Default::default(),
             phase_rho,
             phase_mu,

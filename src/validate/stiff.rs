@@ -411,6 +411,10 @@ pub struct StiffRun {
     /// Exact values.
     #[serde(default)]
     pub exact: BTreeMap<String, Option<f64>>,
+    /// The summary's warnings (`engine::quality`): what makes a completed run's numbers
+    /// doubtful.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<crate::engine::quality::Warning>,
 }
 
 impl StiffRun {
@@ -642,6 +646,7 @@ pub fn run_case(case: &StiffCase, label: &str, progress: bool) -> Result<StiffRu
             BTreeMap::new()
         },
         exact: summary.analytic.as_ref().map(map).unwrap_or_default(),
+        warnings: summary.warnings.clone(),
     })
 }
 
@@ -722,7 +727,15 @@ fn limit_share(r: &StiffRun) -> String {
 }
 
 fn status_word(r: &StiffRun) -> String {
-    if r.completed() {
+    if r.completed() && !r.warnings.is_empty() {
+        let mut codes: Vec<&str> = Vec::new();
+        for w in &r.warnings {
+            if !codes.contains(&w.code.as_str()) {
+                codes.push(&w.code);
+            }
+        }
+        format!("completed, *warned: {}*", codes.join(", "))
+    } else if r.completed() {
         "completed".into()
     } else {
         format!("**{}**", r.status)
@@ -874,13 +887,13 @@ impl StabilityReport {
 
     /// The CSV: one line per run.
     pub fn to_csv(&self) -> String {
-        let mut s = String::from("id,group,value,value2,status,particles,steps,time_s,end_time_s,cpu_seconds,wall_seconds,dt_limit,dt_min,dt_median,max_kinetic_energy,max_speed,error_key,error,reason\n");
+        let mut s = String::from("id,group,value,value2,status,particles,steps,time_s,end_time_s,cpu_seconds,wall_seconds,dt_limit,dt_min,dt_median,max_kinetic_energy,max_speed,error_key,error,reason,warnings\n");
         let o = |v: Option<f64>| v.map_or(String::new(), |x| x.to_string());
         for r in &self.runs {
             let key = r.error_keys.first().cloned().unwrap_or_default();
             let _ = writeln!(
                 s,
-                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\"",
+                "{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},{},\"{}\",{}",
                 r.id,
                 r.group,
                 r.value,
@@ -903,7 +916,12 @@ impl StabilityReport {
                     .as_deref()
                     .unwrap_or("")
                     .replace('"', "'")
-                    .replace('\n', " ")
+                    .replace('\n', " "),
+                r.warnings
+                    .iter()
+                    .map(|w| w.code.as_str())
+                    .collect::<Vec<_>>()
+                    .join(" ")
             );
         }
         s
@@ -1024,6 +1042,24 @@ impl StabilityReport {
                     r.status,
                     r.reason.as_deref().unwrap_or("no reason given")
                 );
+            }
+        }
+        let warned: Vec<&StiffRun> = self
+            .runs
+            .iter()
+            .filter(|r| r.completed() && !r.warnings.is_empty())
+            .collect();
+        if !warned.is_empty() {
+            let _ = writeln!(
+                s,
+                "\n## Runs that completed with warnings ({} of {n})\n\nA warning (summary.json `warnings`) says why a completed run's numbers are not to be read as a result: the scene under-resolves the capillary length, a contact line was lost, or the contour no longer encloses the liquid (t: first seen).\n",
+                warned.len()
+            );
+            for r in warned {
+                let _ = writeln!(s, "- `{}` ({}):", r.id, r.title);
+                for w in &r.warnings {
+                    let _ = writeln!(s, "  - `{}` (t = {:.4e} s): {}", w.code, w.time, w.message);
+                }
             }
         }
         if !self.plots.is_empty() {

@@ -11,9 +11,20 @@ fn check(scene: meniscus::Scene, before: usize, after: usize) {
     for _ in 0..before {
         a.step().unwrap();
     }
+    // The warnings tracker travels too (every field set, as a run that saw a warning).
+    a.quality.initial_area = Some(1.25);
+    a.quality.initial_contour = Some(1.5);
+    a.quality.touched = [true, false, true, false];
+    a.quality.seen.push(meniscus::engine::quality::Warning {
+        code: "contact_line_lost".into(),
+        message: "the left half ... at t = 1 s".into(),
+        time: 0.75,
+        side: Some("y_min".into()),
+    });
     let bytes = save(&a);
     let mut b = restore(&bytes).unwrap();
     assert_eq!(a.parts, b.parts);
+    assert_eq!(a.quality, b.quality);
     for _ in 0..after {
         a.step().unwrap();
         b.step().unwrap();

@@ -169,3 +169,81 @@ fn projection_guard_resolves_a_runaway_velocity_part() {
         Some(sim.totals.projection_retries as f64)
     );
 }
+
+#[test]
+fn warnings_name_an_unresolved_capillary_length_a_lost_contact_line_and_lost_liquid() {
+    use meniscus::engine::diagnostics::record;
+    let codes = |sim: &Simulation| -> Vec<(String, Option<String>)> {
+        sim.quality
+            .warnings()
+            .into_iter()
+            .map(|w| (w.code, w.side))
+            .collect()
+    };
+    let observe = |sim: &mut Simulation| {
+        let (rec, _) = record(sim);
+        let mut q = std::mem::take(&mut sim.quality);
+        q.observe(sim, &rec);
+        sim.quality = q;
+    };
+    // Bond 100 at R0/dx 8: l_c = R0 / 10 is 0.82 spacings where the drop meets the floor (the
+    // stiff suite's bond-100, whose contour breaks into a film); Bond 1 at the same spacing is
+    // 8.2 spacings.
+    let steep = preset(
+        "sessile-drop",
+        &[("bond", "100"), ("density_out", "0.1"), ("resolution", "8")],
+    );
+    let mut sim = Simulation::new(&steep).expect("scene");
+    observe(&mut sim);
+    assert_eq!(
+        codes(&sim),
+        vec![("capillary_length_unresolved".to_string(), None)]
+    );
+    let w = &sim.quality.warnings()[0];
+    assert!(w.message.contains("0.82 spacings"), "{}", w.message);
+    let mild = preset("sessile-drop", &[("bond", "1"), ("resolution", "8")]);
+    sim = Simulation::new(&mild).expect("scene");
+    observe(&mut sim);
+    assert!(sim.quality.warnings().is_empty(), "{:?}", codes(&sim));
+
+    // A 90 deg half-disc on the floor, no gravity: at the first record it touches the floor and
+    // nothing is wrong.
+    let scene = preset("sessile-drop", &[("theta", "90"), ("resolution", "8")]);
+    sim = Simulation::new(&scene).expect("scene");
+    observe(&mut sim);
+    assert!(sim.quality.warnings().is_empty(), "{:?}", codes(&sim));
+    assert!(sim.quality.touched[2] && !sim.quality.touched[0]);
+    // Lift the liquid of the lowest two spacings into the gas (phase and level set, as a
+    // lift-off would), and take one in five of the rest away (as a leaking particle management
+    // would): the liquid has left the floor, its particle area fell by more than 5 % and the
+    // contour's by more than 15 %.
+    let (nw, dx, y0) = (sim.parts.n_wall, sim.dx, sim.domain.min[1]);
+    let mut k = 0;
+    for i in nw..sim.parts.len() {
+        if sim.parts.phase[i] != 0 {
+            k += 1;
+            if sim.parts.x[i][1] - y0 < 2.0 * dx {
+                sim.parts.phase[i] = 0;
+                sim.parts.phi[i] = -dx;
+            } else if k % 5 == 0 {
+                sim.parts.phase[i] = 0;
+            }
+        }
+    }
+    sim.time = 0.25;
+    observe(&mut sim);
+    assert_eq!(
+        codes(&sim),
+        vec![
+            ("liquid_area_changed".to_string(), None),
+            ("contour_area_changed".to_string(), None),
+            ("contact_line_lost".to_string(), Some("y_min".to_string())),
+        ]
+    );
+    assert!(sim.quality.warnings().iter().all(|w| w.time == 0.25));
+    // Seen again later: one entry each, still dated when first seen.
+    sim.time = 0.5;
+    observe(&mut sim);
+    assert_eq!(sim.quality.warnings().len(), 3);
+    assert!(sim.quality.warnings().iter().all(|w| w.time == 0.25));
+}

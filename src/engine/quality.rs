@@ -1,0 +1,265 @@
+//! Warnings about a result that are not failures (issue #7: a run must either run or say clearly
+//! why not). A run that trips no guard can still end with numbers users must not read: a
+//! capillary length the particles do not resolve where a contact line sits on a wall, a drop
+//! that has left the wall it was to wet, a contour that no longer encloses the liquid. Each is checked at every output record and
+//! reported once, with the simulated time it was first seen, in `summary.json` `warnings`.
+//!
+//! The thresholds come from measured runs (`docs/STABILITY.md`): Bond 10 at R0/dx 8 and 10
+//! (l_c = 2.5 and 3.2 spacings) spread into a film with width errors of +27 to +62 %, Bond 1 at
+//! R0/dx 8 (l_c = 8 spacings) is within 5 %. The contour area of a resolved drop stays within
+//! 10 % of its start (half-discs relaxing to 150 / 30 deg at R0/dx 10: -7 / -10 % for a moment
+//! while the line moves; it is not the particles' area, which the lattice counts 6 % high for
+//! a disc at R/dx 10); the one-particle film of Bond 100 at R0/dx 8 reaches -79 %.
+
+use serde::{Deserialize, Serialize};
+
+use super::diagnostics::Record;
+use super::Simulation;
+use crate::scene::Scene;
+
+/// Fewest spacings per capillary length sqrt(sigma / (|delta rho| g)) where a contact line sits
+/// on a wall under gravity.
+pub const CAPILLARY_LENGTH_SPACINGS: f64 = 4.0;
+/// Largest relative change of the liquid's particle area from the first record.
+pub const AREA_CHANGE: f64 = 0.05;
+/// Largest relative change of the area the c~ = 0.5 contour encloses from the first record.
+pub const CONTOUR_CHANGE: f64 = 0.15;
+
+/// Side names in the engine's order.
+const SIDES: [&str; 4] = ["x_min", "x_max", "y_min", "y_max"];
+
+/// One warning of a run.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
+pub struct Warning {
+    /// What was seen: `capillary_length_unresolved`, `contact_line_lost`,
+    /// `liquid_area_changed`, `contour_area_changed`.
+    pub code: String,
+    /// The figures of the latest record where it was seen, and what they mean for the result.
+    pub message: String,
+    /// Simulated time (s) of the record where it was first seen.
+    pub time: f64,
+    /// The wall side it concerns, when one.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub side: Option<String>,
+}
+
+/// What the warnings are computed from, carried across records (and checkpoints).
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Quality {
+    /// The liquid's particle area at the first record (m^2 per unit depth).
+    pub initial_area: Option<f64>,
+    /// The area the contour encloses at the first record (m^2 per unit depth).
+    pub initial_contour: Option<f64>,
+    /// Wall sides the liquid has touched at some record.
+    pub touched: [bool; 4],
+    /// Warnings seen, in the order first seen.
+    pub seen: Vec<Warning>,
+}
+
+/// The capillary length and its resolution: Some((l_c, l_c / dx)) for a multiphase scene with
+/// gravity and surface tension (delta rho: the largest density difference from `phases[0]`).
+pub fn capillary_length(scene: &Scene, dx: f64) -> Option<(f64, f64)> {
+    let g = scene.gravity_vector()?;
+    let sigma = scene.sigma()?;
+    if !scene.is_multiphase() || scene.phases.len() < 2 {
+        return None;
+    }
+    let rho0 = scene.phases[0].density;
+    let drho = scene.phases[1..]
+        .iter()
+        .map(|p| (p.density - rho0).abs())
+        .fold(0.0, f64::max);
+    let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
+    if drho <= 0.0 || gn <= 0.0 {
+        return None;
+    }
+    let lc = (sigma.abs() / (drho * gn)).sqrt();
+    Some((lc, lc / dx))
+}
+
+impl Quality {
+    /// Every warning, in the order first seen.
+    pub fn warnings(&self) -> Vec<Warning> {
+        self.seen.clone()
+    }
+
+    fn note(&mut self, code: &str, side: Option<usize>, time: f64, message: String) {
+        let side = side.map(|s| SIDES[s].to_string());
+        if let Some(w) = self
+            .seen
+            .iter_mut()
+            .find(|w| w.code == code && w.side == side)
+        {
+            // Keep the first time; the message carries the latest figures.
+            w.message = message;
+            return;
+        }
+        self.seen.push(Warning {
+            code: code.into(),
+            message,
+            time,
+            side,
+        });
+    }
+
+    /// Check the state of output record `rec` (a record of `sim`).
+    pub fn observe(&mut self, sim: &Simulation, rec: &Record) {
+        let scene = sim.scene();
+        if !scene.is_multiphase() {
+            return;
+        }
+        let t = sim.time;
+        let (dom, dx) = (sim.domain, sim.dx);
+        let area = rec.get("liquid_area").filter(|a| a.is_finite() && *a > 0.0);
+        match (self.initial_area, area) {
+            (None, Some(a)) => self.initial_area = Some(a),
+            (Some(a0), Some(a)) if (a / a0 - 1.0).abs() > AREA_CHANGE => self.note(
+                "liquid_area_changed",
+                None,
+                t,
+                format!(
+                    "the liquid's particle area is {a:.4e} m^2 at t = {t:.4e} s against {a0:.4e} \
+                     m^2 at the start ({:+.1} %): particle management has added or removed \
+                     liquid",
+                    100.0 * (a / a0 - 1.0)
+                ),
+            ),
+            _ => {}
+        }
+        // A layer or a meniscus between opposite sides has no closed contour: the checks of a
+        // drop's contour apply when the interface spans less than the box on both axes.
+        let drop = ["x_extent", "y_extent"].iter().enumerate().all(|(k, key)| {
+            rec.get(key)
+                .is_some_and(|e| e.is_finite() && e < dom.max[k] - dom.min[k] - 4.0 * dx)
+        });
+        let contour = rec
+            .get("liquid_area_contour")
+            .filter(|c| c.is_finite() && *c > 0.0 && drop);
+        match (self.initial_contour, contour) {
+            (None, Some(c)) => self.initial_contour = Some(c),
+            (Some(c0), Some(c)) if (c / c0 - 1.0).abs() > CONTOUR_CHANGE => self.note(
+                "contour_area_changed",
+                None,
+                t,
+                format!(
+                    "the c~ = 0.5 contour encloses {c:.4e} m^2 at t = {t:.4e} s against {c0:.4e} \
+                     m^2 at the start ({:+.1} %; the liquid particles' area {}): the interface \
+                     is no longer one resolved closed curve (a film thinner than the smoothing \
+                     length, or the liquid broke up), so the contour's angles, width and height \
+                     do not describe it",
+                    100.0 * (c / c0 - 1.0),
+                    match (area, self.initial_area) {
+                        (Some(a), Some(a0)) => format!("{:+.1} %", 100.0 * (a / a0 - 1.0)),
+                        _ => "unknown".into(),
+                    }
+                ),
+            ),
+            _ => {}
+        }
+        let nw = sim.parts.n_wall;
+        if nw == 0 {
+            return;
+        }
+        for (s, b) in scene.sides().iter().enumerate() {
+            if !b.is_wall() {
+                continue;
+            }
+            // (liquid, background) within 1.5 spacings of the wall.
+            let (mut liquid, mut background) = (false, false);
+            for i in nw..sim.parts.len() {
+                let x = sim.parts.x[i];
+                let d = match s {
+                    0 => x[0] - dom.min[0],
+                    1 => dom.max[0] - x[0],
+                    2 => x[1] - dom.min[1],
+                    _ => dom.max[1] - x[1],
+                };
+                if d < 1.5 * dx {
+                    if sim.parts.phase[i] == 0 {
+                        background = true;
+                    } else {
+                        liquid = true;
+                    }
+                }
+            }
+            if liquid && background {
+                // A contact line on this wall: its shape under gravity is set by l_c.
+                if let Some((lc, per)) = capillary_length(scene, dx) {
+                    if per < CAPILLARY_LENGTH_SPACINGS {
+                        self.note(
+                            "capillary_length_unresolved",
+                            None,
+                            t,
+                            format!(
+                                "the interface meets the wall {} under gravity, and the \
+                                 capillary length sqrt(sigma / (delta rho g)) = {lc:.4e} m is \
+                                 {per:.2} spacings; a puddle or meniscus (heights of order \
+                                 l_c) needs at least {CAPILLARY_LENGTH_SPACINGS} (spacing <= \
+                                 {:.4e} m): its height, width and angles are not resolved",
+                                SIDES[s],
+                                lc / CAPILLARY_LENGTH_SPACINGS
+                            ),
+                        );
+                    }
+                }
+            }
+            if liquid {
+                self.touched[s] = true;
+            } else if self.touched[s] {
+                self.note(
+                    "contact_line_lost",
+                    Some(s),
+                    t,
+                    format!(
+                        "the liquid has left the wall {} (it touched it earlier; no liquid \
+                         particle within 1.5 spacings at t = {t:.4e} s): the drop dewetted or \
+                         lifted off, and no contact angle is measured there",
+                        SIDES[s]
+                    ),
+                );
+            }
+        }
+        // One contact line of a drop on a wall: its half's fitted circle no longer meets the
+        // wall (the angle is clamped to 180 deg).
+        let wall = rec.get("contact_wall").filter(|w| w.is_finite());
+        if let (Some(w), true) = (wall, drop) {
+            let s = (w as usize).min(3);
+            for (key, half) in [
+                ("contact_angle_left", "left"),
+                ("contact_angle_right", "right"),
+            ] {
+                if rec.get(key) == Some(180.0) {
+                    self.note(
+                        "contact_line_lost",
+                        Some(s),
+                        t,
+                        format!(
+                            "the {half} half of the drop on {} does not meet the wall at \
+                             t = {t:.4e} s (its fitted circle lies above it; the angle reads \
+                             180 deg): that contact line was lost",
+                            SIDES[s]
+                        ),
+                    );
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_warning_is_kept_once_with_its_first_time() {
+        let mut q = Quality::default();
+        q.note("contact_line_lost", Some(2), 0.5, "a".into());
+        q.note("contact_line_lost", Some(2), 0.7, "b".into());
+        q.note("contact_line_lost", Some(0), 0.9, "c".into());
+        let w = q.warnings();
+        assert_eq!(w.len(), 2);
+        assert_eq!((w[0].time, w[0].message.as_str()), (0.5, "b"));
+        assert_eq!(w[0].side.as_deref(), Some("y_min"));
+        assert_eq!(w[1].side.as_deref(), Some("x_min"));
+    }
+}
