@@ -184,6 +184,10 @@ fn real_main() -> anyhow::Result<ExitCode> {
                     eprintln!("reason: {r}");
                 }
             }
+            // Warnings are printed even with --quiet: they qualify the result.
+            for w in &summary.warnings {
+                eprintln!("warning: {} (t = {:.4e} s): {}", w.code, w.time, w.message);
+            }
             Ok(match summary.status {
                 Status::Completed => ExitCode::SUCCESS,
                 Status::Diverged => ExitCode::from(3),

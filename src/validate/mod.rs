@@ -259,6 +259,7 @@ pub fn run_one(
         exact,
         measured: record_map(&summary.final_),
         angle_history: obs.angles,
+        warnings: summary.warnings.clone(),
     })
 }
 

@@ -108,12 +108,30 @@ pub struct RunReport {
     /// record angles.
     #[serde(default, skip_serializing_if = "Vec::is_empty")]
     pub angle_history: Vec<[Option<f64>; 3]>,
+    /// The summary's warnings (`engine::quality`): why a completed run's numbers are doubtful.
+    #[serde(default, skip_serializing_if = "Vec::is_empty")]
+    pub warnings: Vec<crate::engine::quality::Warning>,
 }
 
 impl RunReport {
     /// The error of a metric (None when missing).
     pub fn error(&self, key: &str) -> Option<f64> {
         self.metrics.iter().find(|m| m.key == key)?.error
+    }
+
+    /// The status with the codes of its warnings, for the tables.
+    pub fn status_cell(&self) -> String {
+        let mut codes: Vec<&str> = Vec::new();
+        for w in &self.warnings {
+            if !codes.contains(&w.code.as_str()) {
+                codes.push(&w.code);
+            }
+        }
+        if codes.is_empty() {
+            self.status.clone()
+        } else {
+            format!("{} (*warned: {}*)", self.status, codes.join(", "))
+        }
     }
 }
 
@@ -636,7 +654,7 @@ impl Report {
                     r.steps,
                     r.wall_seconds,
                     r.cpu_seconds.map_or("-".into(), |v| format!("{v:.2}")),
-                    r.status,
+                    r.status_cell(),
                     spec.key,
                     spec.unit.label(),
                     fmt_opt(m.and_then(|m| m.error), 2),
@@ -696,7 +714,7 @@ impl Report {
                         c.id,
                         c.code,
                         r.resolution,
-                        r.status,
+                        r.status_cell(),
                         m.key,
                         spec.unit.label(),
                         fmt_opt(m.error, 3),
@@ -732,6 +750,26 @@ impl Report {
             for f in failed {
                 let _ = writeln!(s, "{f}");
             }
+        }
+        let mut warned = String::new();
+        for c in &self.cases {
+            for r in c.runs.iter().filter(|r| !r.warnings.is_empty()) {
+                let _ = writeln!(
+                    warned,
+                    "- {} ({}) at {} = {}, {}:",
+                    c.id, c.code, c.resolution_name, r.resolution, r.status
+                );
+                for w in &r.warnings {
+                    let _ = writeln!(
+                        warned,
+                        "  - `{}` (t = {:.4e} s): {}",
+                        w.code, w.time, w.message
+                    );
+                }
+            }
+        }
+        if !warned.is_empty() {
+            let _ = writeln!(s, "\n## Runs with warnings\n\nsummary.json `warnings` (src/engine/quality.rs): why a run's numbers are not to be read as a result (t: first seen).\n\n{warned}");
         }
         s
     }

@@ -54,6 +54,7 @@ pub fn assert_same_run(served: &Value, direct: &Summary) {
         "final",
         "analytic",
         "errors",
+        "warnings",
     ] {
         assert_eq!(served[key], d[key], "summary field {key} differs");
     }
@@ -169,6 +170,27 @@ async fn submit_poll_and_read_everything() {
         .req("DELETE", &format!("/api/v1/jobs/{id}"), &[], b"")
         .await;
     assert_eq!(del.status, 409);
+    s.server.shutdown().await;
+}
+
+#[tokio::test(flavor = "multi_thread", worker_threads = 2)]
+async fn a_warned_run_serves_its_warnings() {
+    // Bond 100 at R0/dx 8 (the capillary length is 0.82 spacings where the drop meets the
+    // floor), two steps: completed, and the job's summary says it is not a result.
+    let s = TestServer::start().await;
+    let body = json!({"preset": "sessile-drop", "params": {"bond": 100, "density_out": 0.1,
+        "resolution": 8, "time.end": 2e-3, "output.interval": 1e-3}});
+    let id = s.submit(body.clone()).await;
+    let job = s.wait_finished(&id, Duration::from_secs(60)).await;
+    assert_eq!(job["status"], "completed", "{job}");
+    let w = &job["summary"]["warnings"];
+    assert_eq!(w.as_array().map(Vec::len), Some(1), "{w}");
+    assert_eq!(w[0]["code"], "capillary_length_unresolved");
+    assert_eq!(w[0]["time"], 0.0);
+    assert!(w[0]["message"]
+        .as_str()
+        .is_some_and(|m| m.contains("0.82 spacings")));
+    assert_same_run(&job["summary"], &direct_summary(&preset_scene(&body)));
     s.server.shutdown().await;
 }
 

@@ -93,6 +93,7 @@ fn run(res: f64, error: Option<f64>, status: &str, target: f64) -> RunReport {
         exact: BTreeMap::from([("pressure_jump".to_string(), Some(4.0))]),
         measured: BTreeMap::new(),
         angle_history: Vec::new(),
+        warnings: Vec::new(),
     }
 }
 
