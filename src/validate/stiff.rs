@@ -932,10 +932,15 @@ impl StabilityReport {
         let mut s = String::new();
         let n = self.runs.len();
         let done = self.runs.iter().filter(|r| r.completed()).count();
+        let warned = self
+            .runs
+            .iter()
+            .filter(|r| r.completed() && !r.warnings.is_empty())
+            .count();
         let _ = writeln!(s, "# Stability on stiff and extreme cases\n");
         let _ = writeln!(
             s,
-            "Written by `meniscus validate --suite stiff` (scripts/stability-report.sh). Measured {}, one run at a time: **{done} of {n} runs completed**, {:.0} CPU seconds ({:.0} s wall) in all.\n",
+            "Written by `meniscus validate --suite stiff` (scripts/stability-report.sh). Measured {}, one run at a time: **{done} of {n} runs completed** ({warned} of them with warnings), {:.0} CPU seconds ({:.0} s wall) in all.\n",
             self.run.describe(),
             self.total_cpu_seconds,
             self.run.total_wall_seconds
