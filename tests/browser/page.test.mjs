@@ -72,6 +72,8 @@ try {
     angleLen: window.meniscus.anglePlot.data[0].length,
   }));
   check(info.status === "completed", `status shown: ${info.status}`);
+  const quiet = await page.evaluate(() => document.getElementById("view-warnings").hidden);
+  check(quiet, "no warnings badge for a run without warnings");
   check(info.diags === 11 && info.count === "11 records", `all 11 diagnostics records received (${info.count}; ${firstDiags} when first drawn)`);
   check(info.plotLen === 11 && info.angleLen === 11, `plots hold 11 points (${info.plotLen}, ${info.angleLen})`);
   // The diagnostics series is drawn: pixels of its colour (#059669) on the uPlot canvas.
@@ -125,6 +127,18 @@ try {
     `report table: ${rep.rows.length} runs (${rep.rows.map((r) => r[2] + " " + r[7] + " " + r[9] + " " + r[11]).join("; ")})`);
   await page.waitForFunction((n) => document.querySelectorAll("#report-plots img").length === n && [...document.querySelectorAll("#report-plots img")].every((i) => i.complete && i.naturalWidth > 0), rep.plots, { timeout: 10000 })
     .then(() => check(rep.plots >= 3, `report plots shown (${rep.plots})`), () => check(false, "report plots shown"));
+  // A run whose numbers are not a result: Bond 100 at R0/dx 8 (two steps; the capillary length is
+  // 0.82 spacings where the drop meets the floor). Selected in the job list, the page shows its
+  // summary's warning beside the status.
+  const warnedId = await page.evaluate(async () => {
+    const r = await fetch("/api/v1/jobs", { method: "POST", headers: { "content-type": "application/json" },
+      body: JSON.stringify({ preset: "sessile-drop", params: { bond: 100, density_out: 0.1, resolution: 8, "time.end": 2e-3, "output.interval": 1e-3 } }) });
+    return (await r.json()).id;
+  });
+  await page.waitForFunction((id) => { const b = document.querySelector(`tr[data-id="${id}"] .badge`); return b && b.textContent === "completed"; }, warnedId, { timeout: 60000 });
+  await page.evaluate((id) => document.querySelector(`tr[data-id="${id}"] td`).click(), warnedId);
+  await page.waitForFunction(() => { const b = document.getElementById("view-warnings"); return !b.hidden && /capillary_length_unresolved/.test(b.textContent) && /0\.82 spacings/.test(b.title); }, null, { timeout: 15000 })
+    .then(() => check(true, "warnings badge shows the run's warning (capillary_length_unresolved)"), () => check(false, "warnings badge shows the run's warning"));
   if (SHOT) await page.screenshot({ path: SHOT, fullPage: true });
 } catch (e) {
   failures++;
