@@ -186,7 +186,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             }
             // Warnings are printed even with --quiet: they qualify the result.
             for w in &summary.warnings {
-                eprintln!("warning: {} (t = {:.4e} s): {}", w.code, w.time, w.message);
+                eprintln!("warning: {w}");
             }
             Ok(match summary.status {
                 Status::Completed => ExitCode::SUCCESS,

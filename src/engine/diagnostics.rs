@@ -270,14 +270,7 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
             if sim.parts.phase[i] == 0 {
                 return false;
             }
-            let x = sim.parts.x[i];
-            let dist = match side {
-                0 => x[0] - dom.min[0],
-                1 => dom.max[0] - x[0],
-                2 => x[1] - dom.min[1],
-                _ => dom.max[1] - x[1],
-            };
-            dist < 1.5 * dx
+            dom.distance_to_side(side, sim.parts.x[i]) < 1.5 * dx
         })
     };
     let sides = [

@@ -19,6 +19,16 @@ pub struct Box2 {
 }
 
 impl Box2 {
+    /// Distance (m) from x into the box from side `side` (0 x_min, 1 x_max, 2 y_min, 3 y_max).
+    pub fn distance_to_side(&self, side: usize, x: Vec2) -> f64 {
+        match side {
+            0 => x[0] - self.min[0],
+            1 => self.max[0] - x[0],
+            2 => x[1] - self.min[1],
+            _ => self.max[1] - x[1],
+        }
+    }
+
     /// Extent along each axis (m).
     pub fn extent(&self) -> Vec2 {
         [self.max[0] - self.min[0], self.max[1] - self.min[1]]

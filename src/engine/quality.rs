@@ -77,6 +77,41 @@ pub fn capillary_length(scene: &Scene, dx: f64) -> Option<(f64, f64)> {
     Some((lc, lc / dx))
 }
 
+/// The first value seen becomes `initial`; a later one that differs from it by more than
+/// `limit` (relative) is returned with it as (initial, now).
+fn drifted(initial: &mut Option<f64>, now: Option<f64>, limit: f64) -> Option<(f64, f64)> {
+    match (*initial, now) {
+        (None, Some(v)) => {
+            *initial = Some(v);
+            None
+        }
+        (Some(v0), Some(v)) if (v / v0 - 1.0).abs() > limit => Some((v0, v)),
+        _ => None,
+    }
+}
+
+/// The distinct codes of `warnings`, in the order first seen (for the reports' status cells).
+pub fn codes(warnings: &[Warning]) -> Vec<&str> {
+    let mut codes: Vec<&str> = Vec::new();
+    for w in warnings {
+        if !codes.contains(&w.code.as_str()) {
+            codes.push(&w.code);
+        }
+    }
+    codes
+}
+
+impl std::fmt::Display for Warning {
+    /// `code (t = first seen s): message`, as `meniscus run` and the reports print it.
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "{} (t = {:.4e} s): {}",
+            self.code, self.time, self.message
+        )
+    }
+}
+
 impl Quality {
     /// Every warning, in the order first seen.
     pub fn warnings(&self) -> Vec<Warning> {
@@ -111,9 +146,8 @@ impl Quality {
         let t = sim.time;
         let (dom, dx) = (sim.domain, sim.dx);
         let area = rec.get("liquid_area").filter(|a| a.is_finite() && *a > 0.0);
-        match (self.initial_area, area) {
-            (None, Some(a)) => self.initial_area = Some(a),
-            (Some(a0), Some(a)) if (a / a0 - 1.0).abs() > AREA_CHANGE => self.note(
+        if let Some((a0, a)) = drifted(&mut self.initial_area, area, AREA_CHANGE) {
+            self.note(
                 "liquid_area_changed",
                 None,
                 t,
@@ -123,8 +157,7 @@ impl Quality {
                      liquid",
                     100.0 * (a / a0 - 1.0)
                 ),
-            ),
-            _ => {}
+            );
         }
         // A layer or a meniscus between opposite sides has no closed contour: the checks of a
         // drop's contour apply when the interface spans less than the box on both axes.
@@ -135,9 +168,8 @@ impl Quality {
         let contour = rec
             .get("liquid_area_contour")
             .filter(|c| c.is_finite() && *c > 0.0 && drop);
-        match (self.initial_contour, contour) {
-            (None, Some(c)) => self.initial_contour = Some(c),
-            (Some(c0), Some(c)) if (c / c0 - 1.0).abs() > CONTOUR_CHANGE => self.note(
+        if let Some((c0, c)) = drifted(&mut self.initial_contour, contour, CONTOUR_CHANGE) {
+            self.note(
                 "contour_area_changed",
                 None,
                 t,
@@ -153,8 +185,7 @@ impl Quality {
                         _ => "unknown".into(),
                     }
                 ),
-            ),
-            _ => {}
+            );
         }
         let nw = sim.parts.n_wall;
         if nw == 0 {
@@ -167,14 +198,7 @@ impl Quality {
             // (liquid, background) within 1.5 spacings of the wall.
             let (mut liquid, mut background) = (false, false);
             for i in nw..sim.parts.len() {
-                let x = sim.parts.x[i];
-                let d = match s {
-                    0 => x[0] - dom.min[0],
-                    1 => dom.max[0] - x[0],
-                    2 => x[1] - dom.min[1],
-                    _ => dom.max[1] - x[1],
-                };
-                if d < 1.5 * dx {
+                if dom.distance_to_side(s, sim.parts.x[i]) < 1.5 * dx {
                     if sim.parts.phase[i] == 0 {
                         background = true;
                     } else {

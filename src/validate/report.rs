@@ -121,12 +121,7 @@ impl RunReport {
 
     /// The status with the codes of its warnings, for the tables.
     pub fn status_cell(&self) -> String {
-        let mut codes: Vec<&str> = Vec::new();
-        for w in &self.warnings {
-            if !codes.contains(&w.code.as_str()) {
-                codes.push(&w.code);
-            }
-        }
+        let codes = crate::engine::quality::codes(&self.warnings);
         if codes.is_empty() {
             self.status.clone()
         } else {

@@ -728,12 +728,7 @@ fn limit_share(r: &StiffRun) -> String {
 
 fn status_word(r: &StiffRun) -> String {
     if r.completed() && !r.warnings.is_empty() {
-        let mut codes: Vec<&str> = Vec::new();
-        for w in &r.warnings {
-            if !codes.contains(&w.code.as_str()) {
-                codes.push(&w.code);
-            }
-        }
+        let codes = crate::engine::quality::codes(&r.warnings);
         format!("completed, *warned: {}*", codes.join(", "))
     } else if r.completed() {
         "completed".into()
