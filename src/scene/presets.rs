@@ -551,12 +551,16 @@ fn presets() -> Vec<Preset> {
                     "time": {"end": end, "cfl": 0.2},
                     "output": {"interval": end / 40.0},
                     "jitter": 0.1,
+                    // The contact angle by the unbalanced Young force at each contact point
+                    // (`contact_line` force): from the half-disc at R0/dx 10 it reaches 45,
+                    // 60, 90, 120 and 135 deg within 0.9 deg and 150 within 2.7, where the
+                    // level-set wall condition (`contact_line` fitted) stalls 17 deg short at
+                    // 45 and 9 at 135 and lifts off at 150 (issue #4 note, session 23).
                     // A moving contact line clumps the cloud next to it: particle shifting
-                    // keeps the level-set wall condition arriving (R0/dx 10, seeds 0..5: 60
-                    // deg 6 of 6 within 2 deg, 120 deg 4 of 6, against 1 and 2 of 6 without)
-                    // and the stabilised projection keeps the shifted cloud's near-null
-                    // pressure modes down (issue #4 note, session 20).
-                    "scheme": {"shifting": 0.1, "pressure_stabilisation": 0.01},
+                    // keeps it regular and the stabilised projection keeps the shifted
+                    // cloud's near-null pressure modes down (issue #4 note, session 20).
+                    "scheme": {"contact_line": "force", "shifting": 0.1,
+                               "pressure_stabilisation": 0.01},
                     "case": {"type": "sessile_drop"}
                 });
                 if g > 0.0 {

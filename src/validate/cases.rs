@@ -198,11 +198,19 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             record_angles: false,
         },
     ];
+    // The level-set wall condition (`contact_line` fitted, the preset's default until session
+    // 23), side by side with the contact-line force scheme below.
     for &theta in &plan.sessile_angles {
-        v.push(sessile_case(&plan, theta, "sessile", "", &[]));
+        v.push(sessile_case(
+            &plan,
+            theta,
+            "sessile",
+            ", level-set wall condition (contact_line fitted)",
+            &[("scheme.contact_line", json!("fitted"))],
+        ));
     }
-    // The same drops with the contact-line force scheme (README "Method notes"; issue #4 note,
-    // session 9), side by side with the default level-set wall condition above.
+    // The same drops with the contact-line force scheme, the preset's default (README "Method
+    // notes"; issue #4 notes, sessions 9 and 23); its settings spelled out as before.
     for &theta in &plan.sessile_angles {
         v.push(sessile_case(
             &plan,
@@ -217,15 +225,21 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
         ));
     }
     // Issue #4 case 4: the 60 deg drop on the side walls and the ceiling (the same physics
-    // rotated), with the preset's scheme; only in plans that sweep 60 deg.
+    // rotated), with the preset's scheme (the contact-line force scheme since session 23); only
+    // in plans that sweep 60 deg.
     if plan.sessile_angles.contains(&60.0) {
-        for (name, side) in [("xmin", 0), ("xmax", 1), ("ceiling", 3)] {
-            let wall = ["x_min wall", "x_max wall", "", "ceiling"][side];
+        for (name, side, wall) in [
+            ("xmin", 0, "x_min wall"),
+            ("xmax", 1, "x_max wall"),
+            ("ceiling", 3, "ceiling"),
+        ] {
             v.push(sessile_case(
                 &plan,
                 60.0,
                 &format!("sessile-{name}"),
-                &format!(", on the {wall} (the floor's case rotated)"),
+                &format!(
+                    ", on the {wall} (the floor's sessile-force case rotated, the preset's scheme)"
+                ),
                 &[("side", json!(side))],
             ));
         }
@@ -233,7 +247,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
     v.push(CaseSpec {
         id: "sessile-gravity".into(),
         title: format!(
-            "Sessile drop, theta = 90 deg, Bond number 1 (gravity towards the wall), density ratio 10, {} reference times: Young-Laplace shape of the same area",
+            "Sessile drop, theta = 90 deg, Bond number 1 (gravity towards the wall), density ratio 10, {} reference times, the preset's contact-line force scheme: Young-Laplace shape of the same area",
             plan.sessile_end_times
         ),
         preset: "sessile-drop".into(),
