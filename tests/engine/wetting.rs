@@ -175,7 +175,7 @@ fn sessile_drop_spreads_from_90_to_60() {
             ("contact_angle_height_width", 1.0),
             ("base_width", 0.01),
             ("height", 0.01),
-            ("liquid_area", 0.005),
+            ("liquid_area", 0.004),
         ],
     );
     // The summary groups the circle-fit angles.
@@ -260,11 +260,16 @@ fn sessile_caps_at_30_and_150_hold_their_angle() {
 }
 
 /// A contact-line scheme (`scheme.contact_line`, shifting 0.1, plus `sets`) from a half-disc
-/// at R0/dx = 10, 6 reference times, over the jitter seeds 0..n: every run must complete;
+/// at R0/dx = 10, 6 reference times, over the jitter seeds `seeds`: every run must complete;
 /// returns the worse side's |angle error| and the contour-area error per seed.
-fn over_seeds(scheme: &str, theta: &str, seeds: u64, sets: &[(&str, &str)]) -> Vec<(f64, f64)> {
+fn over_seeds(
+    scheme: &str,
+    theta: &str,
+    seeds: std::ops::Range<u64>,
+    sets: &[(&str, &str)],
+) -> Vec<(f64, f64)> {
     let scheme = format!("\"{scheme}\"");
-    (0..seeds)
+    seeds
         .map(|seed| {
             let seed = seed.to_string();
             let mut all = vec![
@@ -297,7 +302,7 @@ fn worse_side_and_area(s: &meniscus::engine::run::Summary) -> (f64, f64) {
 fn check_over_seeds(
     scheme: &str,
     theta: &str,
-    seeds: u64,
+    seeds: std::ops::Range<u64>,
     sets: &[(&str, &str)],
     tol: f64,
     min_within: usize,
@@ -317,18 +322,20 @@ fn check_over_seeds(
 fn check_extended(theta: &str, seeds: u64, tol: f64, min_within: usize, area: f64) {
     // As measured: shifting 0.1 without the stabilised projection.
     let sets = &[("scheme.pressure_stabilisation", "0")];
-    check_over_seeds("extended", theta, seeds, sets, tol, min_within, area);
+    check_over_seeds("extended", theta, 0..seeds, sets, tol, min_within, area);
 }
 
 #[test]
 fn level_set_contact_line_reaches_60_and_120_degrees_over_seeds() {
     // The level-set wall condition (`contact_line` fitted, with shifting 0.1 and tau 0.01; the
-    // preset's scheme until session 23) from the half-disc at R0/dx = 10, seeds 0..2. Measured over seeds
-    // 0..5 (worse side): 60: 0.27, 0.62, 0.68, 1.25, 1.24, 1.50 deg, area +0.17 .. +0.30 %;
+    // preset's scheme until session 23) from the half-disc at R0/dx = 10, seeds 0..2 (at 60
+    // deg 1 and 2 here). Measured over seeds 0..5 (worse side): 60: 0.27, 0.62, 0.68, 1.25, 1.24, 1.50 deg, area +0.17 .. +0.30 %;
     // 120: 0.58, 1.31, 2.98, 5.71, 1.82, 1.83 deg, area -0.50 .. -0.61 % (unshifted: 60 1 of
     // 6 within 2 deg, 120 2 of 6, one of each diverged).
-    check_over_seeds("fitted", "60", 3, &[], 1.0, 3, 0.004);
-    let runs = check_over_seeds("fitted", "120", 3, &[], 1.5, 2, 0.007);
+    // Seed 0 at 60 deg is `sessile_drop_spreads_from_90_to_60` (the same run, its bounds as
+    // tight as these).
+    check_over_seeds("fitted", "60", 1..3, &[], 1.0, 2, 0.004);
+    let runs = check_over_seeds("fitted", "120", 0..3, &[], 1.5, 2, 0.007);
     assert!(runs.iter().all(|r| r.0 < 3.5), "{runs:?}");
 }
 
@@ -396,14 +403,14 @@ fn force_contact_line_spreads_to_60_degrees_over_seeds() {
     // sigma (cos theta - cos theta_d) at each contact point. Measured over seeds 0..5 (worse
     // side): 0.65, 0.17, 0.11, 0.32, 0.38, 0.20 deg, area +0.33 .. +0.48 % (default 1 of 6
     // within 2 deg, extended 5 of 6). Seeds 0 and 1 here (CI time).
-    check_over_seeds("force", "60", 2, FORCE_SETS, 1.0, 2, 0.006);
+    check_over_seeds("force", "60", 0..2, FORCE_SETS, 1.0, 2, 0.006);
 }
 
 #[test]
 fn force_contact_line_dewets_to_120_degrees_over_seeds() {
     // Measured over seeds 0..5: 0.14, 0.56, 0.74, 0.58, 0.35, 0.56 deg, area -0.54 .. -0.62 %
     // (default 2 of 6 within 2 deg, extended 4 of 6 within 2.1). Seeds 0 and 1 here.
-    check_over_seeds("force", "120", 2, FORCE_SETS, 1.0, 2, 0.007);
+    check_over_seeds("force", "120", 0..2, FORCE_SETS, 1.0, 2, 0.007);
 }
 
 #[test]
@@ -411,7 +418,7 @@ fn force_contact_line_spreads_to_30_degrees_over_seeds() {
     // Measured over seeds 0..2: 2.85, 1.57, 1.62 deg; contour area +0.94, +1.48, +2.15 % (the
     // 1 % target NOT met in two: a cap 5.6 dx thick, under 2 h, reads thick by its c~ = 0.5
     // contour). Default: stalls 20-25 deg short; extended: 1.4, 11.0, 1.6 deg.
-    let runs = check_over_seeds("force", "30", 3, FORCE_SETS, 2.0, 2, 0.025);
+    let runs = check_over_seeds("force", "30", 0..3, FORCE_SETS, 2.0, 2, 0.025);
     assert!(runs.iter().all(|r| r.0 < 3.0), "{runs:?}");
 }
 
