@@ -24,6 +24,12 @@ cos(theta) = (y_wall - y_c) / R. Base width 2 sqrt(R^2 - y_c^2) and height y_c +
 same circle, liquid area 2 sum T dx dy. The final values are compared with the circular cap of
 the same area (pi/2): R = sqrt(A / (theta - sin theta cos theta)), w = 2 R sin theta,
 H = R (1 - cos theta). Left and right angles are the same (one half is run).
+
+`--floor free-slip` drops the floor's Dirichlet velocity (Gerris's default free-slip side): the
+least dissipative line, against which a drop that lifts off the wall is a numerical artefact,
+not the physics (issue #4 note, session 24). Its cases go to gerris_free_slip.json (the report
+matches peers by case id, and the validation cases have no-slip walls). A drop whose wall row
+holds no liquid at some output has left the wall: that run is `failed` with the time.
 """
 import argparse
 import glob
@@ -45,9 +51,11 @@ BOX = 2.0
 ANGLES = [30, 60, 90, 120, 150]
 
 
-def case_file(theta, level, end):
+def case_file(theta, level, end, floor_slip="no-slip"):
     wall = "BcDirichlet U 0 BcDirichlet V 0"
-    floor = f"bottom = Boundary {{ BcAngle T {theta} {wall} }}"
+    # Gerris's default box side is free slip: the no-slip floor adds the Dirichlet velocity.
+    floor_bc = wall if floor_slip == "no-slip" else ""
+    floor = f"bottom = Boundary {{ BcAngle T {theta} {floor_bc} }}"
     top = f"top = Boundary {{ {wall} }}"
     right = f"right = Boundary {{ {wall} }}"
     # Box 1 spans [-1, 1]^2, box 2 [1, 3] x [-1, 1]: the axis is x = -1, the wall y = -1.
@@ -150,13 +158,19 @@ def cap(theta_deg, area):
     return r, 2 * r * math.sin(th), r * (1 - math.cos(th))
 
 
-def run(theta, level, end):
+def run(theta, level, end, floor_slip="no-slip"):
     with tempfile.TemporaryDirectory(prefix=f"gerris-sessile-{theta}-{level}-") as d:
-        return run_in(d, theta, level, end)
+        return run_in(d, theta, level, end, floor_slip)
 
 
-def run_in(d, theta, level, end):
-    p, wall, cpu = run_gerris(d, case_file(theta, level, end))
+def wetted(cells):
+    """Liquid fraction summed over the wall row (cells): 0 once the drop has left the wall."""
+    y0 = min(c[1] for c in cells)
+    return sum(min(1.0, max(0.0, c[2])) for c in cells if abs(c[1] - y0) < 1e-9)
+
+
+def run_in(d, theta, level, end, floor_slip="no-slip"):
+    p, wall, cpu = run_gerris(d, case_file(theta, level, end, floor_slip))
     n = 2 ** level
     dx = BOX / n
     area0 = 0.5 * math.pi * R0 * R0
@@ -164,6 +178,7 @@ def run_in(d, theta, level, end):
     res = {
         "resolution": R0 / dx,
         "params": {"theta": theta, "level": level, "cells": 2 * n * n, "end": end, "radius": R0,
+                   "floor": floor_slip,
                    "sigma": SIGMA, "density": RHO, "viscosity": MU, "half_domain": [2 * BOX, BOX]},
         "status": "completed",
         "particles": 2 * n * n,
@@ -188,10 +203,14 @@ def run_in(d, theta, level, end):
             pass
     outs.sort()
     last = None
+    lifted = None
     for t, f in outs:
-        s = shape(read_field(f))
+        cells = read_field(f)
+        s = shape(cells)
         res["angle_history"].append([t, s[0], s[0]])
         last = (t, s)
+        if lifted is None and cells and wetted(cells) < 1e-3:
+            lifted = t
     steps = 0
     try:
         with open(os.path.join(d, "unorm")) as f:
@@ -206,6 +225,10 @@ def run_in(d, theta, level, end):
                          + (p.stderr or p.stdout)[-300:])
         res["time"] = last[0] if last else 0.0
     theta_m, width, height, area, umax = last[1] if last else (None,) * 5
+    if lifted is not None and res["status"] == "completed":
+        res["status"] = "failed"
+        res["reason"] = f"the drop left the wall (no liquid in the wall row) at t = {lifted}"
+        theta_m = None
     if theta_m is None or any(isinstance(v, float) and math.isnan(v) for v in (width, height, area)):
         if res["status"] == "completed":
             res["status"] = "failed"
@@ -233,16 +256,16 @@ def run_in(d, theta, level, end):
     return res
 
 
-def case_report(theta, runs, levels):
+def case_report(theta, runs, levels, floor_slip="no-slip"):
     cells = "/".join(f"{2 ** l}" for l in levels)
     return {
         "id": f"sessile-{theta}",
         "title": f"Sessile drop from a half-disc R0 = 1, theta = {theta} deg, no gravity, sigma = 1, "
-                 f"rho = 1, mu = 0.2, t = 6, no-slip wall (Gerris VOF, BcAngle; right half only)",
+                 f"rho = 1, mu = 0.2, t = 6, {floor_slip} wall (Gerris VOF, BcAngle; right half only)",
         "code": "gerris",
         "setup": f"gerris2D, two boxes of side 2 (half domain 4 x 2 R0), Refine {'/'.join(map(str, levels))} "
                  f"({cells} cells per box side, R0/dx = {'/'.join(str(2 ** l / BOX) for l in levels)}), "
-                 "BcAngle + no-slip floor, symmetry axis, momentum advection on",
+                 f"BcAngle + {floor_slip} floor, symmetry axis, momentum advection on",
         "resolution_name": "R0/dx",
         "metrics": [
             {"key": "contact_angle", "unit": "degrees", "target": 2.0,
@@ -258,22 +281,29 @@ def case_report(theta, runs, levels):
 
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--out", default="bench/peers/results/gerris.json")
+    ap.add_argument("--out", default=None,
+                    help="results file (default bench/peers/results/gerris.json, with --floor free-slip "
+                         "gerris_free_slip.json: the report matches peers by case id)")
+    ap.add_argument("--floor", choices=["no-slip", "free-slip"], default="no-slip",
+                    help="velocity condition of the wetted wall (no-slip matches the validation cases)")
     ap.add_argument("--angles", type=int, nargs="+", default=ANGLES)
     ap.add_argument("--levels", type=int, nargs="+", default=[4, 5, 6])
     ap.add_argument("--end", type=float, default=END)
     a = ap.parse_args()
+    if a.out is None:
+        name = "gerris.json" if a.floor == "no-slip" else "gerris_free_slip.json"
+        a.out = os.path.join("bench/peers/results", name)
     report = load_report(a.out)
     for theta in a.angles:
         runs = []
         for lv in sorted(a.levels):
-            r = run(theta, lv, a.end)
+            r = run(theta, lv, a.end, a.floor)
             m = {x["key"]: x["error"] for x in r["metrics"]}
             print(f"gerris sessile {theta} deg, level {lv} (R0/dx = {r['resolution']}): {r['status']}, "
                   f"angle error {m['contact_angle']}, width {m['base_width']}, height {m['height']}, "
                   f"area {m['liquid_area']}, {r['cpu_seconds']:.1f} s CPU", file=sys.stderr)
             runs.append(r)
-        c = case_report(theta, runs, sorted(a.levels))
+        c = case_report(theta, runs, sorted(a.levels), a.floor)
         report["cases"] = [x for x in report["cases"] if not (x["id"] == c["id"] and x["code"] == c["code"])]
         report["cases"].append(c)
         report["generated"] = time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime())

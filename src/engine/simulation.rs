@@ -550,7 +550,7 @@ impl Simulation {
         // exactly by the projection. (An incremental form carrying G p^n through the predictor was
         // tried and measured unstable on jittered clouds with walls: near-null pressure modes
         // grew from step to step.)
-        self.body_force();
+        self.body_force(dt);
         self.vrhs.resize(n, [0.0; 2]);
         self.source.resize(n, [0.0; 2]);
         self.grad_p.resize(n, [0.0; 2]);
@@ -774,7 +774,8 @@ impl Simulation {
     /// gradient G(rho (g.x - g.x_F)): the compatible projection then holds a stratified fluid at
     /// rest to round-off, where plain rho g leaves a current (the LS gradient of a pressure cannot
     /// equal a smeared rho g everywhere). Offsets only: periodic sides need no special case.
-    fn body_force(&mut self) {
+    /// `dt` (s) is the step the force acts over (the contact-line friction's implicit factor).
+    fn body_force(&mut self, dt: f64) {
         self.gravity_force();
         if let Some(sigma) = self.sigma {
             let t0 = Instant::now();
@@ -856,6 +857,7 @@ impl Simulation {
                         h,
                         vol,
                         sigma,
+                        dt,
                         &mut self.force,
                     );
                 }
@@ -936,7 +938,8 @@ impl Simulation {
     fn initial_pressure(&mut self) -> Result<(), EngineError> {
         let n = self.parts.len();
         self.update_walls();
-        self.body_force();
+        // At rest: no line friction, whatever dt.
+        self.body_force(0.0);
         self.projector.resize(n, [1.0, 0.0, 0.0, 1.0]);
         self.fill_projectors();
         self.vstar.resize(n, [0.0; 2]);
@@ -1093,4 +1096,5 @@ fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
             crate::scene::ContactLineScheme::Force => LineModel::Force,
         },
     )
+    .with_friction(scene.scheme.contact_line_friction)
 }

@@ -66,6 +66,8 @@ pub struct Wetting {
     points: Vec<ContactPoint>,
     /// Scratch: zero crossings around a contact point (`find_contact_points`).
     crossings: Vec<Vec2>,
+    /// Contact-line friction zeta (Pa s) of `LineModel::Force` (0: none).
+    friction: f64,
 }
 
 /// The treatment next to a contact line (the scene's `scheme.contact_line`).
@@ -201,7 +203,15 @@ impl Wetting {
             updates: Vec::new(),
             points: Vec::new(),
             crossings: Vec::new(),
+            friction: 0.0,
         }
+    }
+
+    /// The same with the contact-line friction zeta (Pa s) of the force scheme
+    /// (`scheme.contact_line_friction`, see `line_force`).
+    pub fn with_friction(mut self, zeta: f64) -> Self {
+        self.friction = zeta;
+        self
     }
 
     /// True when wall particle i's tangential velocity takes part in the pressure correction:
@@ -533,7 +543,12 @@ impl Wetting {
     /// over the fluid particles within h of x_c with weights rho_i W(r / h), so the
     /// acceleration it gives is smooth across the density jump:
     ///     f_i = F rho_i W_i / sum_j rho_j W_j V_j,   sum_i f_i V_i = F.
-    /// Returns the total |F| over the points (N/m).
+    /// With a contact-line friction zeta (`with_friction`) the line also feels
+    ///     F_f = -zeta U / (1 + dt zeta k),   U = sum_i rho_i W_i v_i . (-t_w) / sum_i rho_i W_i,
+    /// k = sum_i rho_i W_i^2 / (sum_i rho_i W_i sum_j rho_j W_j V_j): the backward-Euler form of
+    /// dU/dt = -zeta k U, whose explicit form would reverse U once dt zeta k > 1 (a large zeta
+    /// or a light phase at the line). It only slows a moving line, whatever dt.
+    /// Returns the total |F| over the points (N/m), friction excluded.
     #[allow(clippy::too_many_arguments)]
     pub fn line_force(
         &mut self,
@@ -544,24 +559,36 @@ impl Wetting {
         h: f64,
         volume: f64,
         sigma: f64,
+        dt: f64,
         force: &mut [Vec2],
     ) -> f64 {
         let nw = parts.n_wall;
         let mut total = 0.0;
         for p in &self.points {
-            let fmag = sigma * (p.theta_eq.cos() - p.theta.cos());
+            let young = sigma * (p.theta_eq.cos() - p.theta.cos());
             let dir = [-p.tw[0], -p.tw[1]];
             let j = p.wall as usize;
             let c0 = dom.offset(parts.x[j], p.x);
             gather_near(&mut self.gather, nb, nw, j, c0, h, false);
-            let sum: f64 = self
-                .gather
-                .iter()
-                .map(|&(a, o)| rho[a as usize] * kernel((o[0] * o[0] + o[1] * o[1]) / (h * h)))
-                .sum::<f64>()
-                * volume;
+            let w_of =
+                |a: u32, o: Vec2| rho[a as usize] * kernel((o[0] * o[0] + o[1] * o[1]) / (h * h));
+            let s1: f64 = self.gather.iter().map(|&(a, o)| w_of(a, o)).sum();
+            let sum = s1 * volume;
             if sum <= 0.0 {
                 continue;
+            }
+            let mut fmag = young;
+            if self.friction > 0.0 {
+                let (mut s2, mut su) = (0.0, 0.0);
+                for &(a, o) in &self.gather {
+                    let w = w_of(a, o);
+                    let v = parts.v[a as usize];
+                    s2 += w * kernel((o[0] * o[0] + o[1] * o[1]) / (h * h));
+                    su += w * (v[0] * dir[0] + v[1] * dir[1]);
+                }
+                let u = su / s1;
+                let k = s2 / (s1 * sum);
+                fmag -= self.friction * u / (1.0 + dt * self.friction * k);
             }
             for &(a, o) in &self.gather {
                 let w = rho[a as usize] * kernel((o[0] * o[0] + o[1] * o[1]) / (h * h)) / sum;
@@ -569,7 +596,7 @@ impl Wetting {
                 f[0] += fmag * w * dir[0];
                 f[1] += fmag * w * dir[1];
             }
-            total += fmag.abs();
+            total += young.abs();
         }
         total
     }

@@ -405,6 +405,14 @@ pub struct Scheme {
     /// Level set and velocity next to a contact line (METHOD.md 6a; issue #4 note, session 8).
     #[serde(default)]
     pub contact_line: ContactLineScheme,
+    /// Contact-line friction coefficient zeta (Pa s) of the force scheme
+    /// (`contact_line` = `force`; unused otherwise): the force per unit length of the line
+    /// becomes sigma (cos theta_e - cos theta_d) - zeta U_cl, U_cl the mass-weighted mean fluid
+    /// velocity along the wall next to the line (the dissipation of the molecular-kinetic
+    /// picture, zeta U_cl^2 per unit length). It changes how fast a line moves, not where it
+    /// stops (U_cl = 0 at rest). Default 0 (off).
+    #[serde(default)]
+    pub contact_line_friction: f64,
 }
 
 /// Treatment of the fluid next to a contact line.
@@ -500,6 +508,7 @@ impl Default for Scheme {
             wetting: WettingScheme::default(),
             contact_line_slip: default_contact_line_slip(),
             contact_line: ContactLineScheme::default(),
+            contact_line_friction: 0.0,
         }
     }
 }

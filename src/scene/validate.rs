@@ -352,6 +352,22 @@ pub fn validate_scene(s: &Scene, limits: &Limits) -> R {
             );
         }
     }
+    {
+        let z = s.scheme.contact_line_friction;
+        if !z.is_finite() || !(0.0..=1e6).contains(&z) {
+            return err(
+                "scheme.contact_line_friction",
+                format!("must be in [0, 1e6] Pa s, got {z}"),
+            );
+        }
+        // The friction acts on the force scheme's line force; elsewhere it would do nothing.
+        if z > 0.0 && s.scheme.contact_line != crate::scene::ContactLineScheme::Force {
+            return err(
+                "scheme.contact_line_friction",
+                "acts only with scheme.contact_line \"force\" (the line force it slows)",
+            );
+        }
+    }
     if let Some(tol) = s.scheme.solver_tolerance {
         positive("scheme.solver_tolerance", tol)?;
         if tol > 1e-3 {

@@ -171,6 +171,46 @@ fn projection_guard_resolves_a_runaway_velocity_part() {
 }
 
 #[test]
+fn body_force_part_guard_keeps_a_150_degree_drop_at_rest() {
+    use meniscus::engine::run::Status;
+    // The 150 deg half-disc of the preset (force scheme, R0/dx 10, seed 0) with a contact-line
+    // friction of 1 Pa s (5 mu), to t = 6.5 s of its 20 s (the output interval stays 0.5 s, so
+    // these are the steps of the whole run). It settles by t = 5 (kinetic energy 4e-6 J/m).
+    // Without the body-force part's guard, the compatible operator came close to singular at
+    // step 1025 (t = 6.41 s): that part's correction had 1.1e4 times the energy of the force's
+    // impulse, the kinetic energy jumped from 2.4e-5 to 3.9 J/m and a contact line was kicked
+    // off the wall (9.6e-3 J/m at t = 6.5 s, local angles 177 / 187 deg, lost at t = 8). With it
+    // that step is solved again with tau 0.01. Measured: angles +1.23 / +1.29 deg, height
+    // -0.32 %, width -4.26 % (the 2 % target missed: issue #4), kinetic energy 3.2e-5 J/m.
+    let mut scene = preset(
+        "sessile-drop",
+        &[
+            ("theta", "150"),
+            ("resolution", "10"),
+            ("scheme.contact_line_friction", "1"),
+        ],
+    );
+    assert_eq!(scene.output.interval, Some(0.5));
+    scene.time.end = 6.5;
+    scene.output.frames = false;
+    let (s, records, _) = super::support::run_scene(&scene);
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    let last = records.last().expect("records");
+    let ke = last.get("kinetic_energy").expect("kinetic_energy");
+    eprintln!("150 deg drop at rest with the force-part guard: KE {ke:.3e} J/m");
+    assert!(ke < 1e-3, "{ke}");
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 1.5),
+            ("contact_angle_right", 1.5),
+            ("height", 0.005),
+            ("base_width", 0.05),
+        ],
+    );
+}
+
+#[test]
 fn warnings_name_an_unresolved_capillary_length_a_lost_contact_line_and_lost_liquid() {
     use meniscus::engine::diagnostics::record;
     let codes = |sim: &Simulation| -> Vec<(String, Option<String>)> {

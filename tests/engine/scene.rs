@@ -81,6 +81,10 @@ fn errors_name_the_field() {
         ("reinit_check", 11.0),
         ("pressure_stabilisation", -0.01),
         ("pressure_stabilisation", 0.6),
+        ("contact_line_friction", -1.0),
+        ("contact_line_friction", 2e6),
+        // Without the force scheme there is no line force for the friction to slow.
+        ("contact_line_friction", 1.0),
     ] {
         let mut v = base();
         v["scheme"] = serde_json::json!({ k: bad });

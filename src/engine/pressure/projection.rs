@@ -63,7 +63,7 @@ pub struct Solved {
     /// Krylov iterations (all systems of the step), the worst residual, and whether any
     /// system was factorised again.
     pub stats: SolveStats,
-    /// Velocity parts solved again by the projection guard.
+    /// Parts (body-force or velocity) solved again by the projection guard.
     pub retries: usize,
 }
 
@@ -90,6 +90,11 @@ pub struct Projection {
     b_force: Vec<f64>,
     /// G p_v of the velocity part (the guard).
     grad_pv: Vec<Vec2>,
+    /// The body-force part's stabilised system of a guard retry (its operator and the
+    /// zero vector that `stabilised` subtracts).
+    a_force_retry: Csr,
+    b_force_retry: Vec<f64>,
+    zeros: Vec<f64>,
     assembly_seconds: f64,
 }
 
@@ -111,6 +116,9 @@ impl Projection {
             sol_velocity: Vec::new(),
             b_force: Vec::new(),
             grad_pv: Vec::new(),
+            a_force_retry: Csr::default(),
+            b_force_retry: Vec::new(),
+            zeros: Vec::new(),
             assembly_seconds: 0.0,
         }
     }
@@ -228,9 +236,6 @@ impl Projection {
         let sf = self
             .solver
             .solve(&self.a, &self.b_force, &mut self.sol, atol, points)?;
-        for (p, q) in self.sol.iter_mut().zip(&self.sol_velocity) {
-            *p += q;
-        }
         let mut out = Solved {
             stats: SolveStats {
                 iterations: sv.iterations + sf.iterations,
@@ -239,6 +244,10 @@ impl Projection {
             },
             retries: 0,
         };
+        self.guard_force_part(inp, force_velocity, atol, &mut out)?;
+        for (p, q) in self.sol.iter_mut().zip(&self.sol_velocity) {
+            *p += q;
+        }
         let mut tau_used = tau;
         let mut best: Option<(f64, Vec<f64>)> = None;
         let mut gain = self.velocity_part_gain(inp, force_velocity);
@@ -305,6 +314,104 @@ impl Projection {
         let floor = m * (1e-3 * self.dx / dt).powi(2);
         let bad = e1 > PROJECTION_GAIN_MAX * e0 + floor || !e1.is_finite();
         bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
+    }
+
+    /// The guard of the body-force part: the correction it makes alone,
+    /// w_f = dt S (F - G p_f) / rho, is the projection of the force's impulse dt S F / rho and
+    /// must not exceed it in energy (orthogonal in the rho-weighted L2 norm: E(w_f) <=
+    /// E(dt S F / rho) exactly; a body force balanced by the pressure, a drop at rest, gives
+    /// E(w_f) ~ 0). A near-null mode of the compatible operator that a particle configuration
+    /// brings close to singular shows as a gain of 1e4 in one step (150 deg drop at rest,
+    /// R0/dx 10, t = 6.4: kinetic energy 2.4e-5 -> 3.9 J/m, the contact line kicked off; issue #4
+    /// note, session 24). Where the gain exceeds [`PROJECTION_GAIN_MAX`], the body-force part is
+    /// solved again along the ladder of [`next_stabilisation`] (its equilibrium is then exact
+    /// to O(tau) for that step only), keeping the least amplifying solution.
+    fn guard_force_part(
+        &mut self,
+        inp: &PressureInput<'_>,
+        force_velocity: &[Vec2],
+        atol: f64,
+        out: &mut Solved,
+    ) -> Result<(), SolverError> {
+        let mut tau_used = 0.0;
+        let mut best: Option<(f64, Vec<f64>)> = None;
+        let mut gain = self.force_part_gain(inp, force_velocity);
+        while let Some(g) = gain {
+            if best.as_ref().is_none_or(|(b, _)| g < *b) {
+                best = Some((g, self.sol.clone()));
+            }
+            let Some(next) = next_stabilisation(tau_used) else {
+                break;
+            };
+            let s = self.retry_force_part(inp, next, atol)?;
+            out.stats.iterations += s.iterations;
+            out.stats.residual = out.stats.residual.max(s.residual);
+            out.stats.refactored = true;
+            tau_used = next;
+            out.retries += 1;
+            gain = self.force_part_gain(inp, force_velocity);
+        }
+        if let (Some(_), Some((_, pf))) = (gain, best) {
+            self.sol = pf;
+        }
+        Ok(())
+    }
+
+    /// The energy gain E(w_f) / E(dt S F / rho) of the body-force part p_f (in `sol`),
+    /// w_f = dt S (F - G p_f) / rho, when it exceeds [`PROJECTION_GAIN_MAX`] (with the velocity
+    /// part's floor), else None.
+    fn force_part_gain(&mut self, inp: &PressureInput<'_>, force_velocity: &[Vec2]) -> Option<f64> {
+        let (nw, n, dt) = (inp.parts.n_wall, inp.parts.len(), inp.dt);
+        self.grad_pv.resize(n, [0.0; 2]);
+        inp.st.gradient(inp.nb, &self.sol[..n], &mut self.grad_pv);
+        let (mut e0, mut e1, mut m) = (0.0f64, 0.0f64, 0.0f64);
+        for i in nw..n {
+            let (s, g, f) = (inp.projector[i], self.grad_pv[i], dt / inp.rho[i]);
+            let fv = force_velocity[i];
+            let a = [dt * fv[0], dt * fv[1]];
+            let w = [
+                a[0] - f * (s[0] * g[0] + s[1] * g[1]),
+                a[1] - f * (s[2] * g[0] + s[3] * g[1]),
+            ];
+            e0 += inp.rho[i] * (a[0] * a[0] + a[1] * a[1]);
+            e1 += inp.rho[i] * (w[0] * w[0] + w[1] * w[1]);
+            m += inp.rho[i];
+        }
+        let floor = m * (1e-3 * self.dx / dt).powi(2);
+        let bad = e1 > PROJECTION_GAIN_MAX * e0 + floor || !e1.is_finite();
+        bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
+    }
+
+    /// Solve the body-force part again, A_s p_f = b_f with A_s = (1 - tau) A + tau L, after
+    /// its guard tripped, with a factorisation of its own (the kept one stays as it was).
+    fn retry_force_part(
+        &mut self,
+        inp: &PressureInput<'_>,
+        tau: f64,
+        atol: f64,
+    ) -> Result<SolveStats, SolverError> {
+        let n = inp.parts.len();
+        self.zeros.clear();
+        self.zeros.resize(self.b_force.len(), 0.0);
+        stabilised(
+            inp,
+            &self.a,
+            &self.b_force,
+            &self.zeros,
+            tau,
+            &mut self.a_force_retry,
+            &mut self.b_force_retry,
+        );
+        self.sol.clear();
+        self.sol.resize(n + 1, 0.0);
+        let mut solver = SystemSolver::new(PcKind::Lu, self.solver.tol);
+        solver.solve(
+            &self.a_force_retry,
+            &self.b_force_retry,
+            &mut self.sol,
+            atol,
+            Some(&inp.parts.x),
+        )
     }
 
     /// The velocity part's stabilised system A_s p_v = b - b_f with the stabilisation `tau`
