@@ -18,6 +18,14 @@ use super::{assemble_bordered, force_rhs, rhs_scale, stabilised, PressureEquatio
 /// is solved again with more stabilisation ([`Projection::velocity_part_gain`]; continuum: 1).
 pub const PROJECTION_GAIN_MAX: f64 = 10.0;
 
+/// Largest energy gain E(w_f) / E(dt S F / rho) the body-force part of a two-part projection may
+/// have before it is solved again with stabilisation ([`Projection::force_part_gain`]; continuum:
+/// 1). Measured: spreading 30 deg drops (force scheme, R0/dx 10) pass through gains of 5 to 133
+/// and end as before; the near-singular step of a 150 deg drop at rest showed 1.1e4 (issue #4
+/// note, session 24). A bound of 10 re-solved the spreading drops' transients and moved two of
+/// three seeds from 2.85 / 1.62 deg to 3.94 / 2.62.
+pub const FORCE_PART_GAIN_MAX: f64 = 1000.0;
+
 /// The next stabilisation of the projection guard's ladder: 0 -> 0.01, then x10 up to 1 (the
 /// compact least-squares Laplacian alone); None past 1.
 pub fn next_stabilisation(tau: f64) -> Option<f64> {
@@ -323,7 +331,7 @@ impl Projection {
     /// E(w_f) ~ 0). A near-null mode of the compatible operator that a particle configuration
     /// brings close to singular shows as a gain of 1e4 in one step (150 deg drop at rest,
     /// R0/dx 10, t = 6.4: kinetic energy 2.4e-5 -> 3.9 J/m, the contact line kicked off; issue #4
-    /// note, session 24). Where the gain exceeds [`PROJECTION_GAIN_MAX`], the body-force part is
+    /// note, session 24). Where the gain exceeds [`FORCE_PART_GAIN_MAX`], the body-force part is
     /// solved again along the ladder of [`next_stabilisation`] (its equilibrium is then exact
     /// to O(tau) for that step only), keeping the least amplifying solution.
     fn guard_force_part(
@@ -358,7 +366,7 @@ impl Projection {
     }
 
     /// The energy gain E(w_f) / E(dt S F / rho) of the body-force part p_f (in `sol`),
-    /// w_f = dt S (F - G p_f) / rho, when it exceeds [`PROJECTION_GAIN_MAX`] (with the velocity
+    /// w_f = dt S (F - G p_f) / rho, when it exceeds [`FORCE_PART_GAIN_MAX`] (with the velocity
     /// part's floor), else None.
     fn force_part_gain(&mut self, inp: &PressureInput<'_>, force_velocity: &[Vec2]) -> Option<f64> {
         let (nw, n, dt) = (inp.parts.n_wall, inp.parts.len(), inp.dt);
@@ -378,7 +386,7 @@ impl Projection {
             m += inp.rho[i];
         }
         let floor = m * (1e-3 * self.dx / dt).powi(2);
-        let bad = e1 > PROJECTION_GAIN_MAX * e0 + floor || !e1.is_finite();
+        let bad = e1 > FORCE_PART_GAIN_MAX * e0 + floor || !e1.is_finite();
         bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
     }
 
