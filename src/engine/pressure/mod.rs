@@ -88,7 +88,8 @@ pub fn assemble_bordered(
 
 /// The stabilised system of the velocity part of the pressure (METHOD.md 4 step 3):
 ///     A_s = (1 - tau) A + tau L_c / rho_i   on fluid rows (wall and gauge rows as in A),
-///     b_s = b - b_f                          (the full right-hand side less the force part),
+///     b_s = rhs(i): b - b_f for the velocity part (the full right-hand side less the force
+///                   part), b_f for a guard's retry of the body-force part,
 /// with A the bordered compatible operator and L_c the compact least-squares Laplacian
 /// sum_j (c_xx + c_yy)_ij p_j. On a jittered cloud A has isolated near-null modes localised where
 /// the cloud is irregular (eigenvalues ~1e-4 of the operator's scale, |G z| small but not zero);
@@ -96,13 +97,11 @@ pub fn assemble_bordered(
 /// step, whatever dt. The compact part lifts them: the same step map's spectral radius is
 /// 0.9999 at tau = 1e-3..1e-2. Only the velocity part p_v is solved with A_s; the body-force
 /// part keeps A, so a force that is a discrete gradient is still balanced exactly.
-#[allow(clippy::too_many_arguments)]
 pub fn stabilised(
     input: &PressureInput<'_>,
     a: &Csr,
-    b: &[f64],
-    b_force: &[f64],
     tau: f64,
+    rhs: impl Fn(usize) -> f64 + Sync,
     out: &mut Csr,
     out_b: &mut Vec<f64>,
 ) {
@@ -121,7 +120,7 @@ pub fn stabilised(
                 acc.add(nb.index[e] as usize, f * (c[3] + c[5]));
             }
         }
-        b[i] - b_force[i]
+        rhs(i)
     });
 }
 

@@ -15,11 +15,11 @@ use super::super::sparse::Csr;
 use super::{assemble_bordered, force_rhs, rhs_scale, stabilised, PressureEquation, PressureInput};
 
 /// Largest energy gain E(w) / E(v*_0) a two-part projection's velocity part may have before it
-/// is solved again with more stabilisation ([`Projection::velocity_part_gain`]; continuum: 1).
+/// is solved again with more stabilisation (`Projection::gain`; continuum: 1).
 pub const PROJECTION_GAIN_MAX: f64 = 10.0;
 
 /// Largest energy gain E(w_f) / E(dt S F / rho) the body-force part of a two-part projection may
-/// have before it is solved again with stabilisation ([`Projection::force_part_gain`]; continuum:
+/// have before it is solved again with stabilisation (`Projection::gain`; continuum:
 /// 1). Measured: spreading 30 deg drops (force scheme, R0/dx 10) pass through gains of 5 to 133
 /// and end as before; the near-singular step of a 150 deg drop at rest showed 1.1e4 (issue #4
 /// note, session 24). A bound of 10 re-solved the spreading drops' transients and moved two of
@@ -96,13 +96,12 @@ pub struct Projection {
     b_velocity: Vec<f64>,
     sol_velocity: Vec<f64>,
     b_force: Vec<f64>,
-    /// G p_v of the velocity part (the guard).
-    grad_pv: Vec<Vec2>,
-    /// The body-force part's stabilised system of a guard retry (its operator and the
-    /// zero vector that `stabilised` subtracts).
-    a_force_retry: Csr,
-    b_force_retry: Vec<f64>,
-    zeros: Vec<f64>,
+    /// The gradient of a part's pressure (the guard).
+    grad_part: Vec<Vec2>,
+    /// A guard retry's stabilised system and its solution.
+    a_retry: Csr,
+    b_retry: Vec<f64>,
+    sol_retry: Vec<f64>,
     assembly_seconds: f64,
 }
 
@@ -123,10 +122,10 @@ impl Projection {
             b_velocity: Vec::new(),
             sol_velocity: Vec::new(),
             b_force: Vec::new(),
-            grad_pv: Vec::new(),
-            a_force_retry: Csr::default(),
-            b_force_retry: Vec::new(),
-            zeros: Vec::new(),
+            grad_part: Vec::new(),
+            a_retry: Csr::default(),
+            b_retry: Vec::new(),
+            sol_retry: Vec::new(),
             assembly_seconds: 0.0,
         }
     }
@@ -203,9 +202,9 @@ impl Projection {
     /// The pressure of a step, starting from `p0` and the gauge `lambda0` (the last step's).
     /// `force_velocity` is S F / rho per particle (read by a two-part projection only).
     ///
-    /// The guard of a two-part projection: the velocity part must not create kinetic energy
-    /// ([`Self::velocity_part_gain`]); where it does, that part is solved again along the ladder
-    /// of [`next_stabilisation`], keeping the least amplifying solution.
+    /// The guard of a two-part projection ([`Self::guard`]): neither part may create kinetic
+    /// energy ([`Self::gain`]); where one does, that part is solved again along the ladder of
+    /// [`next_stabilisation`], keeping the least amplifying solution.
     pub fn solve(
         &mut self,
         inp: &PressureInput<'_>,
@@ -252,131 +251,100 @@ impl Projection {
             },
             retries: 0,
         };
-        self.guard_force_part(inp, force_velocity, atol, &mut out)?;
+        self.guard(Part::Force, 0.0, inp, force_velocity, atol, &mut out)?;
         for (p, q) in self.sol.iter_mut().zip(&self.sol_velocity) {
             *p += q;
         }
-        let mut tau_used = tau;
-        let mut best: Option<(f64, Vec<f64>)> = None;
-        let mut gain = self.velocity_part_gain(inp, force_velocity);
-        while let Some(g) = gain {
-            if best.as_ref().is_none_or(|(b, _)| g < *b) {
-                best = Some((g, self.sol_velocity.clone()));
-            }
-            let Some(next) = next_stabilisation(tau_used) else {
-                break;
-            };
-            let s = self.retry_velocity_part(inp, next, atol)?;
-            out.stats.iterations += s.iterations;
-            out.stats.residual = out.stats.residual.max(s.residual);
-            out.stats.refactored = true;
-            tau_used = next;
-            out.retries += 1;
-            gain = self.velocity_part_gain(inp, force_velocity);
-        }
-        if let (Some(_), Some((_, pv))) = (gain, best) {
-            // Every rung amplified: keep the least amplifying velocity part (the energy guard
-            // of the step judges it).
-            for ((p, q), b) in self.sol.iter_mut().zip(&self.sol_velocity).zip(&pv) {
-                *p += b - q;
-            }
-            self.sol_velocity = pv;
-        }
+        self.guard(Part::Velocity, tau, inp, force_velocity, atol, &mut out)?;
         Ok(out)
     }
 
-    /// The energy gain E(w) / E(v*_0) of the velocity part of a two-part projection,
-    /// w = v*_0 - dt S (G p_v) / rho with v*_0 = v* - dt S F / rho, when it exceeds
-    /// [`PROJECTION_GAIN_MAX`], else None; E = sum over fluid particles of rho |v|^2.
+    /// The projection guard of one part of a two-part projection, solved with the
+    /// stabilisation `tau`: while its energy gain ([`Self::gain`]) is over the part's bound, the
+    /// part is solved again along the ladder of [`next_stabilisation`] (for this step only, with
+    /// a factorisation of its own); if every rung amplifies, the least amplifying solution is
+    /// kept (the energy guard of the step judges it).
     ///
-    /// The exact projection onto solenoidal fields with no flow through the walls is orthogonal
-    /// in the rho-weighted L2 norm, so E(w) <= E(v*_0) whatever v*_0 is (the velocity part has
-    /// zero Neumann data); the discrete one stays at or below 1.02 in regular steps (issue #4 /
-    /// #7 note, session 13). Transient gains of 3 to 6 come and go on spreading and retracting
-    /// drops, and re-solving them changed those runs more than it helped, hence the bound of 10;
-    /// a runaway near-null mode of the operator shows 10 to 3.6e4 in one step (the latter at the
-    /// 30 deg, R0/dx 12 divergence). Energies below a floor, speeds of 1e-3 dx / dt, are
-    /// round-off of a fluid at rest.
-    fn velocity_part_gain(
+    /// The body-force part (solved with A, tau = 0) is guarded before p_v is added to `sol`,
+    /// the velocity part after.
+    fn guard(
         &mut self,
-        inp: &PressureInput<'_>,
-        force_velocity: &[Vec2],
-    ) -> Option<f64> {
-        let (nw, n, dt) = (inp.parts.n_wall, inp.parts.len(), inp.dt);
-        self.grad_pv.resize(n, [0.0; 2]);
-        inp.st
-            .gradient(inp.nb, &self.sol_velocity[..n], &mut self.grad_pv);
-        let (mut e0, mut e1, mut m) = (0.0f64, 0.0f64, 0.0f64);
-        for i in nw..n {
-            let (s, g, f) = (inp.projector[i], self.grad_pv[i], dt / inp.rho[i]);
-            let fv = force_velocity[i];
-            let a = [inp.vstar[i][0] - dt * fv[0], inp.vstar[i][1] - dt * fv[1]];
-            let w = [
-                a[0] - f * (s[0] * g[0] + s[1] * g[1]),
-                a[1] - f * (s[2] * g[0] + s[3] * g[1]),
-            ];
-            e0 += inp.rho[i] * (a[0] * a[0] + a[1] * a[1]);
-            e1 += inp.rho[i] * (w[0] * w[0] + w[1] * w[1]);
-            m += inp.rho[i];
-        }
-        let floor = m * (1e-3 * self.dx / dt).powi(2);
-        let bad = e1 > PROJECTION_GAIN_MAX * e0 + floor || !e1.is_finite();
-        bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
-    }
-
-    /// The guard of the body-force part: the correction it makes alone,
-    /// w_f = dt S (F - G p_f) / rho, is the projection of the force's impulse dt S F / rho and
-    /// must not exceed it in energy (orthogonal in the rho-weighted L2 norm: E(w_f) <=
-    /// E(dt S F / rho) exactly; a body force balanced by the pressure, a drop at rest, gives
-    /// E(w_f) ~ 0). A near-null mode of the compatible operator that a particle configuration
-    /// brings close to singular shows as a gain of 1e4 in one step (150 deg drop at rest,
-    /// R0/dx 10, t = 6.4: kinetic energy 2.4e-5 -> 3.9 J/m, the contact line kicked off; issue #4
-    /// note, session 24). Where the gain exceeds [`FORCE_PART_GAIN_MAX`], the body-force part is
-    /// solved again along the ladder of [`next_stabilisation`] (its equilibrium is then exact
-    /// to O(tau) for that step only), keeping the least amplifying solution.
-    fn guard_force_part(
-        &mut self,
+        part: Part,
+        tau: f64,
         inp: &PressureInput<'_>,
         force_velocity: &[Vec2],
         atol: f64,
         out: &mut Solved,
     ) -> Result<(), SolverError> {
-        let mut tau_used = 0.0;
+        let mut tau_used = tau;
         let mut best: Option<(f64, Vec<f64>)> = None;
-        let mut gain = self.force_part_gain(inp, force_velocity);
+        let mut gain = self.gain(part, inp, force_velocity);
         while let Some(g) = gain {
             if best.as_ref().is_none_or(|(b, _)| g < *b) {
-                best = Some((g, self.sol.clone()));
+                let kept = match part {
+                    Part::Force => self.sol.clone(),
+                    Part::Velocity => self.sol_velocity.clone(),
+                };
+                best = Some((g, kept));
             }
             let Some(next) = next_stabilisation(tau_used) else {
                 break;
             };
-            let s = self.retry_force_part(inp, next, atol)?;
+            let s = self.retry(part, inp, next, atol)?;
             out.stats.iterations += s.iterations;
             out.stats.residual = out.stats.residual.max(s.residual);
             out.stats.refactored = true;
             tau_used = next;
             out.retries += 1;
-            gain = self.force_part_gain(inp, force_velocity);
+            gain = self.gain(part, inp, force_velocity);
         }
-        if let (Some(_), Some((_, pf))) = (gain, best) {
-            self.sol = pf;
+        if let (Some(_), Some((_, kept))) = (gain, best) {
+            self.set_part(part, kept);
         }
         Ok(())
     }
 
-    /// The energy gain E(w_f) / E(dt S F / rho) of the body-force part p_f (in `sol`),
-    /// w_f = dt S (F - G p_f) / rho, when it exceeds [`FORCE_PART_GAIN_MAX`] (with the velocity
-    /// part's floor), else None.
-    fn force_part_gain(&mut self, inp: &PressureInput<'_>, force_velocity: &[Vec2]) -> Option<f64> {
+    /// The energy gain of a part's correction when it exceeds the part's bound, else None.
+    ///
+    /// The exact projection onto solenoidal fields with no flow through the walls is orthogonal
+    /// in the rho-weighted L2 norm, E = sum over fluid particles of rho |v|^2, so neither part
+    /// can create energy:
+    /// - the velocity part, w = v*_0 - dt S (G p_v) / rho with v*_0 = v* - dt S F / rho (zero
+    ///   Neumann data): E(w) <= E(v*_0); the discrete one stays at or below 1.02 in regular
+    ///   steps (issue #4 / #7 note, session 13). Transient gains of 3 to 6 come and go on
+    ///   spreading and retracting drops, and re-solving them changed those runs more than it
+    ///   helped, hence [`PROJECTION_GAIN_MAX`] = 10; a runaway near-null mode of the operator
+    ///   shows 10 to 3.6e4 in one step (the latter at the 30 deg, R0/dx 12 divergence);
+    /// - the body-force part, w_f = dt S (F - G p_f) / rho, the projection of the force's
+    ///   impulse dt S F / rho: E(w_f) <= E(dt S F / rho), and a body force balanced by the
+    ///   pressure (a drop at rest) gives E(w_f) ~ 0. A near-null mode of the compatible
+    ///   operator that a particle configuration brings close to singular showed a gain of 1.1e4
+    ///   in one step (150 deg drop at rest, R0/dx 10, t = 6.4: kinetic energy 2.4e-5 -> 3.9 J/m,
+    ///   the contact line kicked off; issue #4 note, session 24); bound [`FORCE_PART_GAIN_MAX`].
+    ///
+    /// Energies below a floor, speeds of 1e-3 dx / dt, are round-off of a fluid at rest.
+    fn gain(
+        &mut self,
+        part: Part,
+        inp: &PressureInput<'_>,
+        force_velocity: &[Vec2],
+    ) -> Option<f64> {
         let (nw, n, dt) = (inp.parts.n_wall, inp.parts.len(), inp.dt);
-        self.grad_pv.resize(n, [0.0; 2]);
-        inp.st.gradient(inp.nb, &self.sol[..n], &mut self.grad_pv);
+        let (pressure, bound) = match part {
+            Part::Force => (&self.sol[..n], FORCE_PART_GAIN_MAX),
+            Part::Velocity => (&self.sol_velocity[..n], PROJECTION_GAIN_MAX),
+        };
+        self.grad_part.resize(n, [0.0; 2]);
+        inp.st.gradient(inp.nb, pressure, &mut self.grad_part);
         let (mut e0, mut e1, mut m) = (0.0f64, 0.0f64, 0.0f64);
         for i in nw..n {
-            let (s, g, f) = (inp.projector[i], self.grad_pv[i], dt / inp.rho[i]);
+            let (s, g, f) = (inp.projector[i], self.grad_part[i], dt / inp.rho[i]);
             let fv = force_velocity[i];
-            let a = [dt * fv[0], dt * fv[1]];
+            // The velocity the part's correction acts on.
+            let a = match part {
+                Part::Force => [dt * fv[0], dt * fv[1]],
+                Part::Velocity => [inp.vstar[i][0] - dt * fv[0], inp.vstar[i][1] - dt * fv[1]],
+            };
             let w = [
                 a[0] - f * (s[0] * g[0] + s[1] * g[1]),
                 a[1] - f * (s[2] * g[0] + s[3] * g[1]),
@@ -386,80 +354,76 @@ impl Projection {
             m += inp.rho[i];
         }
         let floor = m * (1e-3 * self.dx / dt).powi(2);
-        let bad = e1 > FORCE_PART_GAIN_MAX * e0 + floor || !e1.is_finite();
+        let bad = e1 > bound * e0 + floor || !e1.is_finite();
         bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
     }
 
-    /// Solve the body-force part again, A_s p_f = b_f with A_s = (1 - tau) A + tau L, after
-    /// its guard tripped, with a factorisation of its own (the kept one stays as it was).
-    fn retry_force_part(
+    /// Solve a part again with the stabilisation `tau` after its guard tripped, from zero and
+    /// with a factorisation of its own (the kept ones of the regular steps stay as they were):
+    /// A_s p_f = b_f or A_s p_v = b - b_f with A_s = (1 - tau) A + tau L (pressure::stabilised).
+    fn retry(
         &mut self,
+        part: Part,
         inp: &PressureInput<'_>,
         tau: f64,
         atol: f64,
     ) -> Result<SolveStats, SolverError> {
-        let n = inp.parts.len();
-        self.zeros.clear();
-        self.zeros.resize(self.b_force.len(), 0.0);
-        stabilised(
-            inp,
-            &self.a,
-            &self.b_force,
-            &self.zeros,
-            tau,
-            &mut self.a_force_retry,
-            &mut self.b_force_retry,
-        );
-        self.sol.clear();
-        self.sol.resize(n + 1, 0.0);
+        let (b, b_force) = (&self.b, &self.b_force);
+        let (a, out, out_b) = (&self.a, &mut self.a_retry, &mut self.b_retry);
+        match part {
+            Part::Force => stabilised(inp, a, tau, |i| b_force[i], out, out_b),
+            Part::Velocity => stabilised(inp, a, tau, |i| b[i] - b_force[i], out, out_b),
+        }
+        let mut x = std::mem::take(&mut self.sol_retry);
+        x.clear();
+        x.resize(inp.parts.len() + 1, 0.0);
         let mut solver = SystemSolver::new(PcKind::Lu, self.solver.tol);
-        solver.solve(
-            &self.a_force_retry,
-            &self.b_force_retry,
-            &mut self.sol,
+        let stats = solver.solve(
+            &self.a_retry,
+            &self.b_retry,
+            &mut x,
             atol,
             Some(&inp.parts.x),
-        )
+        );
+        self.sol_retry = self.set_part(part, x);
+        stats
+    }
+
+    /// Replace a part's solution by `x`, returning the old one: the body-force part is `sol`
+    /// itself (guarded before p_v is added); the velocity part is `sol_velocity`, and `sol`
+    /// (p_f + p_v) follows it.
+    fn set_part(&mut self, part: Part, x: Vec<f64>) -> Vec<f64> {
+        match part {
+            Part::Force => std::mem::replace(&mut self.sol, x),
+            Part::Velocity => {
+                for ((p, q), o) in self.sol.iter_mut().zip(&x).zip(&self.sol_velocity) {
+                    *p += q - o;
+                }
+                std::mem::replace(&mut self.sol_velocity, x)
+            }
+        }
     }
 
     /// The velocity part's stabilised system A_s p_v = b - b_f with the stabilisation `tau`
     /// (pressure::stabilised), from the assembled A, b and b_f.
     fn assemble_velocity_part(&mut self, inp: &PressureInput<'_>, tau: f64) {
+        let (b, b_force) = (&self.b, &self.b_force);
         stabilised(
             inp,
             &self.a,
-            &self.b,
-            &self.b_force,
             tau,
+            |i| b[i] - b_force[i],
             &mut self.a_stab,
             &mut self.b_velocity,
         );
     }
+}
 
-    /// Solve the velocity part again with the stabilisation `tau` after the guard tripped,
-    /// with a factorisation of its own so the kept one of the regular steps stays as it was;
-    /// the solution becomes p_f + p_v.
-    fn retry_velocity_part(
-        &mut self,
-        inp: &PressureInput<'_>,
-        tau: f64,
-        atol: f64,
-    ) -> Result<SolveStats, SolverError> {
-        let n = inp.parts.len();
-        self.assemble_velocity_part(inp, tau);
-        let old = std::mem::take(&mut self.sol_velocity);
-        self.sol_velocity.resize(n + 1, 0.0);
-        let mut solver = SystemSolver::new(PcKind::Lu, self.solver.tol);
-        let sv = solver.solve(
-            &self.a_stab,
-            &self.b_velocity,
-            &mut self.sol_velocity,
-            atol,
-            Some(&inp.parts.x),
-        )?;
-        for ((p, q), o) in self.sol.iter_mut().zip(&self.sol_velocity).zip(&old) {
-            *p += q - o;
-        }
-        Ok(sv)
-    }
+/// The two parts of a two-part projection (the guard).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Part {
+    /// p_f: A p_f = b_f, the body force balanced exactly.
+    Force,
+    /// p_v: A_s p_v = b - b_f.
+    Velocity,
 }
