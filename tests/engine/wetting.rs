@@ -650,3 +650,99 @@ fn water_air_drop_of_1_mm_under_gravity() {
         ],
     );
 }
+
+#[test]
+fn contact_line_friction_is_the_backward_euler_drag_of_the_line() {
+    // scheme.contact_line_friction (issue #4 note, session 24): at each contact point the line
+    // feels F_f = -zeta U / (1 + dt zeta k) on top of the Young force, U the mass-weighted fluid
+    // velocity along the wall at the line. Exact properties, on the 90 deg half-disc of the
+    // preset with a uniform velocity u along the floor (so U = u t exactly):
+    // - dt -> 0: F_f = -zeta U (the friction law itself);
+    // - backward Euler: (zeta U / |F_f| - 1) / (dt zeta) is the same k for every dt, and the line
+    //   velocity after the step, U / (1 + dt zeta k), is never reversed;
+    // - the Young force (the returned total) does not depend on zeta or on u.
+    use meniscus::engine::neighbours::Neighbours;
+    use meniscus::engine::particles::WallBc;
+    use meniscus::engine::wetting::{LineModel, Placement, Wetting};
+    let scene = super::support::preset("sessile-drop", &[("theta", "60"), ("resolution", "10")]);
+    let mut sim = meniscus::Simulation::new(&scene).expect("scene");
+    let (dom, h, dx, vol) = (sim.domain, sim.h, sim.dx, sim.particle_area());
+    let u = 0.3;
+    for v in sim.parts.v.iter_mut() {
+        *v = [u, 0.0];
+    }
+    let mut nb = Neighbours::default();
+    nb.build(&dom, &sim.parts.x, h);
+    let nw = sim.parts.n_wall;
+    // The line force of each contact point: sum_i f_i V over the fluid particles on its side of
+    // the drop (the two points are two radii apart, each spreads within h), and the total.
+    let forces = |zeta: f64, dt: f64| {
+        let mut w = Wetting::new(
+            [90.0, 90.0, 60.0, 90.0],
+            true,
+            Placement::ContactPoint,
+            2.0,
+            vec![WallBc::NoSlip; nw],
+            LineModel::Force,
+        )
+        .with_friction(zeta);
+        assert_eq!(w.find_contact_points(&sim.parts, &nb, &dom, h, dx), 2);
+        let mut f = vec![[0.0; 2]; sim.parts.len()];
+        let total = w.line_force(&sim.parts, &nb, &dom, &sim.rho, h, vol, 1.0, dt, &mut f);
+        let cx = 0.5 * (dom.min[0] + dom.max[0]);
+        let mut per = [[0.0f64; 2]; 2];
+        for (fi, xi) in f.iter().zip(&sim.parts.x).skip(nw) {
+            let k = usize::from(xi[0] > cx);
+            per[k][0] += fi[0] * vol;
+            per[k][1] += fi[1] * vol;
+        }
+        let dirs: Vec<[f64; 2]> = {
+            let mut p: Vec<_> = w.points().to_vec();
+            p.sort_by(|a, b| a.x[0].total_cmp(&b.x[0]));
+            p.iter().map(|p| [-p.tw[0], -p.tw[1]]).collect()
+        };
+        (per, total, dirs)
+    };
+    let zeta = 2.0;
+    let (young, total0, dirs) = forces(0.0, 0.0);
+    // Outward along the floor at both ends.
+    assert!(dirs[0][0] < -0.99 && dirs[1][0] > 0.99, "{dirs:?}");
+    let friction = |dt: f64| {
+        let (f, total, _) = forces(zeta, dt);
+        assert!((total - total0).abs() <= 1e-12 * total0, "{total} {total0}");
+        [0, 1].map(|k| {
+            // Along the point's outward direction; U = u dir_x.
+            let d = dirs[k];
+            let along = (f[k][0] - young[k][0]) * d[0] + (f[k][1] - young[k][1]) * d[1];
+            (along, u * d[0])
+        })
+    };
+    for (along, cap_u) in friction(0.0) {
+        assert!(
+            (along + zeta * cap_u).abs() < 1e-12 * zeta * u,
+            "{along} {cap_u}"
+        );
+    }
+    let ks: Vec<[f64; 2]> = [1e-3, 0.1, 10.0]
+        .iter()
+        .map(|&dt| {
+            friction(dt).map(|(along, cap_u)| {
+                assert!(along * cap_u < 0.0, "the drag opposes the line");
+                let k = (zeta * cap_u.abs() / along.abs() - 1.0) / (dt * zeta);
+                let after = cap_u / (1.0 + dt * zeta * k);
+                assert!(after * cap_u > 0.0 && after.abs() < cap_u.abs());
+                k
+            })
+        })
+        .collect();
+    eprintln!("friction k per point (dt 1e-3, 0.1, 10): {ks:?}");
+    // The same k at every dt (the dt = 1e-3 figure carries the round-off of
+    // 1 - |F_f| / (zeta U) ~ 1e-3): measured 25.6 and 26.8 for the two points (the preset is
+    // non-dimensional), the same to 1e-13.
+    for k in 0..2 {
+        assert!(ks[2][k] > 0.0, "{ks:?}");
+        for row in &ks[..2] {
+            assert!((row[k] - ks[2][k]).abs() < 1e-6 * ks[2][k], "{ks:?}");
+        }
+    }
+}
