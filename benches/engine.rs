@@ -185,12 +185,8 @@ fn bench(c: &mut Criterion) {
         g.bench_with_input(BenchmarkId::new("pressure_spmv", np), &np, |b, _| {
             b.iter(|| a.mul(black_box(&v), &mut y));
         });
-        // The step on a worker of the rayon pool, as the service's workers run it (from the
-        // bench's own thread every parallel loop would be handed to the pool and waited for).
+        // `step` moves itself to a worker of the rayon pool (`engine::simulation::on_pool`).
         g.bench_with_input(BenchmarkId::new("step", np), &np, |b, _| {
-            b.iter(|| rayon::scope(|_| sim.step().expect("steps")));
-        });
-        g.bench_with_input(BenchmarkId::new("step_off_pool", np), &np, |b, _| {
             b.iter(|| sim.step().expect("steps"));
         });
     }

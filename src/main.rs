@@ -166,13 +166,10 @@ fn real_main() -> anyhow::Result<ExitCode> {
             };
             let mut w = DirWriter::new(&out, sc.output.frames, quiet)
                 .with_context(|| format!("creating {}", out.display()))?;
-            // On a worker of the rayon pool, as the service's workers run jobs: from the main
-            // thread every parallel loop of the engine would be handed to the pool and waited
-            // for, which cost the test suite 30 % of its time.
-            let summary = rayon::scope(|_| match Simulation::new(&sc) {
+            let summary = match Simulation::new(&sc) {
                 Ok(mut sim) => run(&mut sim, &mut w),
                 Err(e) => not_started(&sc, &e),
-            });
+            };
             w.finish(&summary).context("writing the summary")?;
             if !quiet {
                 eprintln!(

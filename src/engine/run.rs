@@ -43,8 +43,9 @@ pub enum Control {
     Stop,
 }
 
-/// Receives what a run produces.
-pub trait Observer {
+/// Receives what a run produces. `Send`, because the run moves to a worker of the rayon pool
+/// when it is called from outside one ([`super::simulation::on_pool`]).
+pub trait Observer: Send {
     /// An output record (at t = 0 and every output interval); the state is the one recorded.
     fn output(&mut self, sim: &Simulation, index: u64, record: &Record) -> Result<(), String>;
     /// After every step: progress and cancellation.
@@ -128,8 +129,13 @@ pub fn process_cpu_seconds() -> Option<f64> {
     Some((ut + st) / 100.0)
 }
 
-/// Run `sim` from its current state to the end time.
+/// Run `sim` from its current state to the end time, on a worker of the rayon pool
+/// ([`super::simulation::on_pool`]).
 pub fn run(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
+    super::simulation::on_pool(|| run_here(sim, obs))
+}
+
+fn run_here(sim: &mut Simulation, obs: &mut dyn Observer) -> Summary {
     let t0 = Instant::now();
     let cpu0 = process_cpu_seconds();
     let mut status = Status::Completed;

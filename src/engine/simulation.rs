@@ -200,6 +200,10 @@ impl Simulation {
     /// Build the initial state of a scene, validated against `limits` (the service's
     /// configured particle and output caps, which may exceed the defaults).
     pub fn with_limits(scene: &Scene, limits: &crate::scene::Limits) -> Result<Self, EngineError> {
+        on_pool(|| Self::build(scene, limits))
+    }
+
+    fn build(scene: &Scene, limits: &crate::scene::Limits) -> Result<Self, EngineError> {
         crate::scene::validate_scene(scene, limits)?;
         let parts = initial_particles(scene);
         let mut sim = Self::with_particles(scene, parts);
@@ -465,8 +469,12 @@ impl Simulation {
         self.st.gradient(&self.nb, &self.mu, &mut self.grad_mu);
     }
 
-    /// Advance one time step.
+    /// Advance one time step (on a worker of the current rayon pool, see [`on_pool`]).
     pub fn step(&mut self) -> Result<StepInfo, EngineError> {
+        on_pool(|| self.advance())
+    }
+
+    fn advance(&mut self) -> Result<StepInfo, EngineError> {
         self.ensure_lists();
         let mut info = StepInfo::default();
         if self.management_on {
@@ -1061,6 +1069,21 @@ impl Simulation {
 
 /// The wall treatment of a multiphase scene with walls: contact angles per side (90 where
 /// absent), the wetting phase's side of phi, the scheme, and the scene's wall conditions.
+/// Run `f` on a worker of the current rayon pool: in place when called from one (the service's
+/// jobs run inside `pool.install`), inside `rayon::scope` otherwise. Called from a thread outside
+/// the pool (a test harness, the CLI's main thread, a benchmark), every parallel loop of a step
+/// (each SpMV and vector update of the Krylov solves, thousands per step) would be handed to the
+/// pool and waited for; that hand-off cost the integration tests 30 % of their time (1367 s
+/// against 953 s on 2 cores, system time 439 s against 82 s, PERFORMANCE.md). The engine's
+/// reductions work in fixed chunks, so the answer does not depend on where it runs.
+pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    if rayon::current_thread_index().is_some() {
+        f()
+    } else {
+        rayon::scope(|_| f())
+    }
+}
+
 fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
     use crate::scene::{Boundary, Slip, WettingScheme};
     let sides = scene.sides();

@@ -86,19 +86,13 @@ impl Observer for Keep {
     }
 }
 
-/// Run a scene to the end and return the summary and the records.
-///
-/// The run is made on a worker of the current rayon pool, as the service's workers make theirs
-/// (`pool.install`): called from the test harness's own thread, every parallel loop of the
-/// engine would be handed to the pool and waited for, and that hand-off cost the integration
-/// binary 30 % of its time (1367 s against 953 s on 2 cores, system time 439 s against 82 s).
+/// Run a scene to the end and return the summary and the records (the engine moves the run to
+/// a worker of the rayon pool itself, `engine::simulation::on_pool`).
 pub fn run_scene(scene: &Scene) -> (Summary, Vec<Record>, Simulation) {
-    rayon::scope(|_| {
-        let mut sim = Simulation::new(scene).expect("scene starts");
-        let mut keep = Keep::default();
-        let s = run(&mut sim, &mut keep);
-        (s, keep.records, sim)
-    })
+    let mut sim = Simulation::new(scene).expect("scene starts");
+    let mut keep = Keep::default();
+    let s = run(&mut sim, &mut keep);
+    (s, keep.records, sim)
 }
 
 /// A value of the summary's errors.
