@@ -1067,8 +1067,6 @@ impl Simulation {
     }
 }
 
-/// The wall treatment of a multiphase scene with walls: contact angles per side (90 where
-/// absent), the wetting phase's side of phi, the scheme, and the scene's wall conditions.
 /// Run `f` on a worker of the current rayon pool: in place when called from one (the service's
 /// jobs run inside `pool.install`), inside `rayon::scope` otherwise. Called from a thread outside
 /// the pool (a test harness, the CLI's main thread, a benchmark), every parallel loop of a step
@@ -1084,6 +1082,8 @@ pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
     }
 }
 
+/// The wall treatment of a multiphase scene with walls: contact angles per side (90 where
+/// absent), the wetting phase's side of phi, the scheme, and the scene's wall conditions.
 fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
     use crate::scene::{Boundary, Slip, WettingScheme};
     let sides = scene.sides();
