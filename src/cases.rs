@@ -697,6 +697,10 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         "time_to_within_1deg",
         sim.history.get(settled).map_or(f64::NAN, |h| h[0]),
     );
+    // At the end: are these numbers the equilibrium's (engine::quality::SETTLE_DEG)?
+    if sim.finished() {
+        sim.quality.check_settled(&sim.history);
+    }
     cv
 }
 

@@ -1,8 +1,10 @@
 //! Warnings about a result that are not failures (issue #7: a run must either run or say clearly
 //! why not). A run that trips no guard can still end with numbers users must not read: a
 //! capillary length the particles do not resolve where a contact line sits on a wall, a drop
-//! that has left the wall it was to wet, a contour that no longer encloses the liquid. Each is checked at every output record and
-//! reported once, with the simulated time it was first seen, in `summary.json` `warnings`.
+//! that has left the wall it was to wet, a contour that no longer encloses the liquid, a drop
+//! whose angle is still moving when the run ends. Each is checked at every output record (the
+//! last at the final record) and reported once, with the simulated time it was first seen, in
+//! `summary.json` `warnings`.
 //!
 //! The thresholds come from measured runs (`docs/STABILITY.md`): Bond 10 at R0/dx 8 and 10
 //! (l_c = 2.5 and 3.2 spacings) spread into a film with width errors of +27 to +62 %, Bond 1 at
@@ -25,6 +27,15 @@ pub const AREA_CHANGE: f64 = 0.05;
 /// Largest relative change of the area the c~ = 0.5 contour encloses from the first record.
 pub const CONTOUR_CHANGE: f64 = 0.15;
 
+/// Largest spread (max - min, deg) of a relaxing case's worse-side contact-angle error over the
+/// closing [`SETTLE_FRACTION`] of a run for its final numbers to stand for the equilibrium: the
+/// issue's goal precision (#4: 0.5 deg).
+pub const SETTLE_DEG: f64 = 0.5;
+/// The closing fraction of the run's time over which settling is judged.
+pub const SETTLE_FRACTION: f64 = 0.2;
+/// Fewest records in that window for a judgement (fewer say nothing about a trend).
+pub const SETTLE_RECORDS: usize = 3;
+
 /// Side names in the engine's order.
 const SIDES: [&str; 4] = ["x_min", "x_max", "y_min", "y_max"];
 
@@ -32,7 +43,7 @@ const SIDES: [&str; 4] = ["x_min", "x_max", "y_min", "y_max"];
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Warning {
     /// What was seen: `capillary_length_unresolved`, `contact_line_lost`,
-    /// `liquid_area_changed`, `contour_area_changed`.
+    /// `liquid_area_changed`, `contour_area_changed`, `not_settled`.
     pub code: String,
     /// The figures of the latest record where it was seen, and what they mean for the result.
     pub message: String,
@@ -135,6 +146,43 @@ impl Quality {
             time,
             side,
         });
+    }
+
+    /// At the final record of a run that relaxes to an equilibrium (a sessile drop): `errors`
+    /// holds (time s, worse-side |contact-angle error| deg) per record. When the records of the
+    /// closing [`SETTLE_FRACTION`] of the run (at least [`SETTLE_RECORDS`] of them, all finite)
+    /// spread over more than [`SETTLE_DEG`], the drop is still relaxing or rocking and its
+    /// final numbers are not the equilibrium's: warned `not_settled`.
+    pub fn check_settled(&mut self, errors: &[[f64; 2]]) {
+        let Some(&[t, last]) = errors.last() else {
+            return;
+        };
+        let from = (1.0 - SETTLE_FRACTION) * t;
+        let window: Vec<[f64; 2]> = errors.iter().copied().filter(|e| e[0] >= from).collect();
+        if window.len() < SETTLE_RECORDS || !window.iter().all(|e| e[1].is_finite()) {
+            return;
+        }
+        let lo = window.iter().map(|e| e[1]).fold(f64::INFINITY, f64::min);
+        let hi = window
+            .iter()
+            .map(|e| e[1])
+            .fold(f64::NEG_INFINITY, f64::max);
+        if hi - lo > SETTLE_DEG {
+            let t0 = window[0][0];
+            self.note(
+                "not_settled",
+                None,
+                t,
+                format!(
+                    "the worse side's contact-angle error ranged over {lo:.2} .. {hi:.2} deg in \
+                     the last {:.0} % of the run (t = {t0:.4e} .. {t:.4e} s; {last:.2} deg at \
+                     the end), more than {SETTLE_DEG} deg: the drop is still relaxing or \
+                     rocking, so its final angles, width and height are not the equilibrium's \
+                     (a longer run would tell)",
+                    100.0 * SETTLE_FRACTION
+                ),
+            );
+        }
     }
 
     /// Check the state of output record `rec` (a record of `sim`).
@@ -285,5 +333,41 @@ mod tests {
         assert_eq!((w[0].time, w[0].message.as_str()), (0.5, "b"));
         assert_eq!(w[0].side.as_deref(), Some("y_min"));
         assert_eq!(w[1].side.as_deref(), Some("x_min"));
+    }
+
+    #[test]
+    fn settling_is_judged_on_the_closing_fifth_of_the_run() {
+        // Every third record of the force scheme's 30 deg drop at R0/dx 10 to t = 6 (seed 0;
+        // the full run reads 2.78 .. 3.64 deg over t >= 4.8): spread 0.77 over t >= 4.8.
+        let rocking = [
+            [4.5, 3.29],
+            [4.95, 3.11],
+            [5.4, 3.55],
+            [5.85, 2.78],
+            [6.0, 2.85],
+        ];
+        let mut q = Quality::default();
+        q.check_settled(&rocking);
+        let w = q.warnings();
+        assert_eq!(w.len(), 1);
+        assert_eq!((w[0].code.as_str(), w[0].time), ("not_settled", 6.0));
+        assert!(
+            w[0].message.contains("2.78 .. 3.55 deg"),
+            "{}",
+            w[0].message
+        );
+        // An exact cap at rest: 0.01 deg of spread.
+        let mut q = Quality::default();
+        q.check_settled(&[[0.0, 0.02], [16.0, 0.02], [18.0, 0.01], [20.0, 0.02]]);
+        assert!(q.warnings().is_empty());
+        // The spread before the window does not count; nor do too few records, or a lost line.
+        let mut q = Quality::default();
+        q.check_settled(&[[1.0, 9.0], [8.5, 0.3], [9.0, 0.4], [10.0, 0.35]]);
+        q.check_settled(&[[1.0, 0.0], [9.0, 0.1], [10.0, 3.0]]);
+        q.check_settled(&[[8.0, 0.0], [9.0, f64::INFINITY], [10.0, 3.0]]);
+        assert!(q.warnings().is_empty());
+        // Just past the limit: warned.
+        q.check_settled(&[[8.0, 0.1], [9.0, 0.2], [10.0, 0.1 + SETTLE_DEG + 1e-9]]);
+        assert_eq!(q.warnings().len(), 1);
     }
 }

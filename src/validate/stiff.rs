@@ -1052,7 +1052,7 @@ impl StabilityReport {
         if !warned.is_empty() {
             let _ = writeln!(
                 s,
-                "\n## Runs that completed with warnings ({} of {n})\n\nA warning (summary.json `warnings`) says why a completed run's numbers are not to be read as a result: the scene under-resolves the capillary length, a contact line was lost, or the contour no longer encloses the liquid (t: first seen).\n",
+                "\n## Runs that completed with warnings ({} of {n})\n\nA warning (summary.json `warnings`) says why a completed run's numbers are not to be read as a result: the scene under-resolves the capillary length, a contact line was lost, the contour no longer encloses the liquid, or the drop had not settled by the end (t: first seen).\n",
                 warned.len()
             );
             for r in warned {
