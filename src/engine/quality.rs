@@ -149,24 +149,25 @@ impl Quality {
     }
 
     /// At the final record of a run that relaxes to an equilibrium (a sessile drop): `errors`
-    /// holds (time s, worse-side |contact-angle error| deg) per record. When the records of the
-    /// closing [`SETTLE_FRACTION`] of the run (at least [`SETTLE_RECORDS`] of them, all finite)
-    /// spread over more than [`SETTLE_DEG`], the drop is still relaxing or rocking and its
-    /// final numbers are not the equilibrium's: warned `not_settled`.
+    /// holds (time s, worse-side |contact-angle error| deg) per record, in time order. When the
+    /// records of the closing [`SETTLE_FRACTION`] of the run (at least [`SETTLE_RECORDS`] of
+    /// them, all finite) spread over more than [`SETTLE_DEG`], the drop is still relaxing or
+    /// rocking and its final numbers are not the equilibrium's: warned `not_settled`.
     pub fn check_settled(&mut self, errors: &[[f64; 2]]) {
         let Some(&[t, last]) = errors.last() else {
             return;
         };
+        // The records are in time order: the window is a tail of them.
         let from = (1.0 - SETTLE_FRACTION) * t;
-        let window: Vec<[f64; 2]> = errors.iter().copied().filter(|e| e[0] >= from).collect();
+        let window = &errors[errors.partition_point(|e| e[0] < from)..];
         if window.len() < SETTLE_RECORDS || !window.iter().all(|e| e[1].is_finite()) {
             return;
         }
-        let lo = window.iter().map(|e| e[1]).fold(f64::INFINITY, f64::min);
-        let hi = window
+        let (lo, hi) = window
             .iter()
-            .map(|e| e[1])
-            .fold(f64::NEG_INFINITY, f64::max);
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), e| {
+                (lo.min(e[1]), hi.max(e[1]))
+            });
         if hi - lo > SETTLE_DEG {
             let t0 = window[0][0];
             self.note(
