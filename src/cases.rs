@@ -762,8 +762,10 @@ fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<
 
 /// Container (CASES.md): both side walls at theta; meniscus depth (contact height minus centre
 /// height) d = W (1 - sin theta) / (2 cos theta) without gravity, [`container_gravity`] with it.
-/// Angle errors in degrees, the depth error as a fraction of W (the measure).
-pub fn container(sim: &Simulation, r: &Record) -> CaseValues {
+/// Angle errors in degrees, the depth error as a fraction of W (the measure). The
+/// history keeps (time, worse wall's |angle error|) per record, and at the end the run is judged
+/// settled or not by the sessile drop's rule (engine::quality::SETTLE_DEG).
+pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     let scene = sim.scene();
     // Without gravity the meniscus is an arc, under gravity the first-integral profile.
     let d = sim.domain;
@@ -796,6 +798,16 @@ pub fn container(sim: &Simulation, r: &Record) -> CaseValues {
         get("contact_angle_right") - theta_deg,
     );
     cv.errors.push("meniscus_depth", (measured - depth) / w);
+    let dev = (get("contact_angle_left") - theta_deg)
+        .abs()
+        .max((get("contact_angle_right") - theta_deg).abs());
+    if sim.history.last().map(|h| h[0]) != Some(sim.time) {
+        sim.history
+            .push([sim.time, if dev.is_finite() { dev } else { f64::INFINITY }]);
+    }
+    if sim.finished() {
+        sim.quality.check_settled(&sim.history);
+    }
     cv
 }
 

@@ -198,7 +198,7 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
     );
     w.u64(q.seen.len() as u64);
     for x in &q.seen {
-        w.bytes(x.code.as_bytes());
+        w.bytes(x.code.as_str().as_bytes());
         w.bytes(x.message.as_bytes());
         w.f64(x.time);
         w.bytes(x.side.as_deref().unwrap_or("").as_bytes());
@@ -388,7 +388,9 @@ pub fn restore_with_limits(
             return Err(EngineError::Checkpoint("too many warnings".into()));
         }
         for _ in 0..count {
-            let code = text(r.bytes()?)?;
+            let name = text(r.bytes()?)?;
+            let code = super::quality::WarningCode::from_name(&name)
+                .ok_or_else(|| EngineError::Checkpoint(format!("warning code {name:?}")))?;
             let message = text(r.bytes()?)?;
             let time = r.f64()?;
             let side = text(r.bytes()?)?;

@@ -2,9 +2,9 @@
 //! why not). A run that trips no guard can still end with numbers users must not read: a
 //! capillary length the particles do not resolve where a contact line sits on a wall, a drop
 //! that has left the wall it was to wet, a contour that no longer encloses the liquid, a drop
-//! whose angle is still moving when the run ends. Each is checked at every output record (the
-//! last at the final record) and reported once, with the simulated time it was first seen, in
-//! `summary.json` `warnings`.
+//! or meniscus whose angle is still moving when the run ends. Each is checked at every output
+//! record (the last at the final record) and reported once, with the simulated time it was
+//! first seen, in `summary.json` `warnings`.
 //!
 //! The thresholds come from measured runs (`docs/STABILITY.md`): Bond 10 at R0/dx 8 and 10
 //! (l_c = 2.5 and 3.2 spacings) spread into a film with width errors of +27 to +62 %, Bond 1 at
@@ -39,12 +39,62 @@ pub const SETTLE_RECORDS: usize = 3;
 /// Side names in the engine's order.
 const SIDES: [&str; 4] = ["x_min", "x_max", "y_min", "y_max"];
 
+/// What a warning saw; written in `summary.json` and the reports as its snake_case name
+/// ([`WarningCode::as_str`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize, Deserialize)]
+#[serde(rename_all = "snake_case")]
+pub enum WarningCode {
+    /// Fewer than [`CAPILLARY_LENGTH_SPACINGS`] spacings per capillary length where a contact
+    /// line sits on a wall under gravity.
+    CapillaryLengthUnresolved,
+    /// A wall the liquid touched is no longer met by the contour (a lifted drop).
+    ContactLineLost,
+    /// The liquid's particle area changed by more than [`AREA_CHANGE`].
+    LiquidAreaChanged,
+    /// The contour's area changed by more than [`CONTOUR_CHANGE`].
+    ContourAreaChanged,
+    /// The worse side's angle error still spread over more than [`SETTLE_DEG`] at the end.
+    NotSettled,
+}
+
+impl WarningCode {
+    /// Every code, in the order the documentation lists them.
+    pub const ALL: [WarningCode; 5] = [
+        WarningCode::CapillaryLengthUnresolved,
+        WarningCode::ContactLineLost,
+        WarningCode::LiquidAreaChanged,
+        WarningCode::ContourAreaChanged,
+        WarningCode::NotSettled,
+    ];
+
+    /// The code's name as written (`contact_line_lost`, ...).
+    pub fn as_str(self) -> &'static str {
+        match self {
+            WarningCode::CapillaryLengthUnresolved => "capillary_length_unresolved",
+            WarningCode::ContactLineLost => "contact_line_lost",
+            WarningCode::LiquidAreaChanged => "liquid_area_changed",
+            WarningCode::ContourAreaChanged => "contour_area_changed",
+            WarningCode::NotSettled => "not_settled",
+        }
+    }
+
+    /// The code of a written name, if it is one.
+    pub fn from_name(name: &str) -> Option<WarningCode> {
+        WarningCode::ALL.into_iter().find(|c| c.as_str() == name)
+    }
+}
+
+impl std::fmt::Display for WarningCode {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.write_str(self.as_str())
+    }
+}
+
 /// One warning of a run.
 #[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct Warning {
-    /// What was seen: `capillary_length_unresolved`, `contact_line_lost`,
-    /// `liquid_area_changed`, `contour_area_changed`, `not_settled`.
-    pub code: String,
+    /// What was seen.
+    pub code: WarningCode,
     /// The figures of the latest record where it was seen, and what they mean for the result.
     pub message: String,
     /// Simulated time (s) of the record where it was first seen.
@@ -102,11 +152,11 @@ fn drifted(initial: &mut Option<f64>, now: Option<f64>, limit: f64) -> Option<(f
 }
 
 /// The distinct codes of `warnings`, in the order first seen (for the reports' status cells).
-pub fn codes(warnings: &[Warning]) -> Vec<&str> {
-    let mut codes: Vec<&str> = Vec::new();
+pub fn codes(warnings: &[Warning]) -> Vec<&'static str> {
+    let mut codes: Vec<&'static str> = Vec::new();
     for w in warnings {
         if !codes.contains(&w.code.as_str()) {
-            codes.push(&w.code);
+            codes.push(w.code.as_str());
         }
     }
     codes
@@ -129,7 +179,7 @@ impl Quality {
         self.seen.clone()
     }
 
-    fn note(&mut self, code: &str, side: Option<usize>, time: f64, message: String) {
+    fn note(&mut self, code: WarningCode, side: Option<usize>, time: f64, message: String) {
         let side = side.map(|s| SIDES[s].to_string());
         if let Some(w) = self
             .seen
@@ -141,17 +191,18 @@ impl Quality {
             return;
         }
         self.seen.push(Warning {
-            code: code.into(),
+            code,
             message,
             time,
             side,
         });
     }
 
-    /// At the final record of a run that relaxes to an equilibrium (a sessile drop): `errors`
-    /// holds (time s, worse-side |contact-angle error| deg) per record, in time order. When the
+    /// At the final record of a run that relaxes to an equilibrium (a sessile drop, a container's
+    /// meniscus): `errors` holds (time s, worse-side |contact-angle error| deg) per record, in
+    /// time order. When the
     /// records of the closing [`SETTLE_FRACTION`] of the run (at least [`SETTLE_RECORDS`] of
-    /// them, all finite) spread over more than [`SETTLE_DEG`], the drop is still relaxing or
+    /// them, all finite) spread over more than [`SETTLE_DEG`], the liquid is still relaxing or
     /// rocking and its final numbers are not the equilibrium's: warned `not_settled`.
     pub fn check_settled(&mut self, errors: &[[f64; 2]]) {
         let Some(&[t, last]) = errors.last() else {
@@ -171,15 +222,15 @@ impl Quality {
         if hi - lo > SETTLE_DEG {
             let t0 = window[0][0];
             self.note(
-                "not_settled",
+                WarningCode::NotSettled,
                 None,
                 t,
                 format!(
                     "the worse side's contact-angle error ranged over {lo:.2} .. {hi:.2} deg in \
                      the last {:.0} % of the run (t = {t0:.4e} .. {t:.4e} s; {last:.2} deg at \
-                     the end), more than {SETTLE_DEG} deg: the drop is still relaxing or \
-                     rocking, so its final angles, width and height are not the equilibrium's \
-                     (a longer run would tell)",
+                     the end), more than {SETTLE_DEG} deg: the liquid is still relaxing or \
+                     rocking, so its final angles and shape are not the equilibrium's (a longer \
+                     run would tell)",
                     100.0 * SETTLE_FRACTION
                 ),
             );
@@ -197,7 +248,7 @@ impl Quality {
         let area = rec.get("liquid_area").filter(|a| a.is_finite() && *a > 0.0);
         if let Some((a0, a)) = drifted(&mut self.initial_area, area, AREA_CHANGE) {
             self.note(
-                "liquid_area_changed",
+                WarningCode::LiquidAreaChanged,
                 None,
                 t,
                 format!(
@@ -219,7 +270,7 @@ impl Quality {
             .filter(|c| c.is_finite() && *c > 0.0 && drop);
         if let Some((c0, c)) = drifted(&mut self.initial_contour, contour, CONTOUR_CHANGE) {
             self.note(
-                "contour_area_changed",
+                WarningCode::ContourAreaChanged,
                 None,
                 t,
                 format!(
@@ -260,7 +311,7 @@ impl Quality {
                 if let Some((lc, per)) = capillary_length(scene, dx) {
                     if per < CAPILLARY_LENGTH_SPACINGS {
                         self.note(
-                            "capillary_length_unresolved",
+                            WarningCode::CapillaryLengthUnresolved,
                             None,
                             t,
                             format!(
@@ -280,7 +331,7 @@ impl Quality {
                 self.touched[s] = true;
             } else if self.touched[s] {
                 self.note(
-                    "contact_line_lost",
+                    WarningCode::ContactLineLost,
                     Some(s),
                     t,
                     format!(
@@ -303,7 +354,7 @@ impl Quality {
             ] {
                 if rec.get(key) == Some(180.0) {
                     self.note(
-                        "contact_line_lost",
+                        WarningCode::ContactLineLost,
                         Some(s),
                         t,
                         format!(
@@ -326,9 +377,9 @@ mod tests {
     #[test]
     fn a_warning_is_kept_once_with_its_first_time() {
         let mut q = Quality::default();
-        q.note("contact_line_lost", Some(2), 0.5, "a".into());
-        q.note("contact_line_lost", Some(2), 0.7, "b".into());
-        q.note("contact_line_lost", Some(0), 0.9, "c".into());
+        q.note(WarningCode::ContactLineLost, Some(2), 0.5, "a".into());
+        q.note(WarningCode::ContactLineLost, Some(2), 0.7, "b".into());
+        q.note(WarningCode::ContactLineLost, Some(0), 0.9, "c".into());
         let w = q.warnings();
         assert_eq!(w.len(), 2);
         assert_eq!((w[0].time, w[0].message.as_str()), (0.5, "b"));
@@ -351,7 +402,7 @@ mod tests {
         q.check_settled(&rocking);
         let w = q.warnings();
         assert_eq!(w.len(), 1);
-        assert_eq!((w[0].code.as_str(), w[0].time), ("not_settled", 6.0));
+        assert_eq!((w[0].code, w[0].time), (WarningCode::NotSettled, 6.0));
         assert!(
             w[0].message.contains("2.78 .. 3.55 deg"),
             "{}",

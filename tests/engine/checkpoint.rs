@@ -16,7 +16,7 @@ fn check(scene: meniscus::Scene, before: usize, after: usize) {
     a.quality.initial_contour = Some(1.5);
     a.quality.touched = [true, false, true, false];
     a.quality.seen.push(meniscus::engine::quality::Warning {
-        code: "contact_line_lost".into(),
+        code: meniscus::engine::quality::WarningCode::ContactLineLost,
         message: "the left half ... at t = 1 s".into(),
         time: 0.75,
         side: Some("y_min".into()),

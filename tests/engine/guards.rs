@@ -217,7 +217,7 @@ fn warnings_name_an_unresolved_capillary_length_a_lost_contact_line_and_lost_liq
         sim.quality
             .warnings()
             .into_iter()
-            .map(|w| (w.code, w.side))
+            .map(|w| (w.code.as_str().to_string(), w.side))
             .collect()
     };
     let observe = |sim: &mut Simulation| {

@@ -208,7 +208,7 @@ fn sessile_drop_dewets_from_90_to_120() {
 }
 
 #[test]
-fn container_meniscus_at_60_degrees() {
+fn container_meniscus_at_60_degrees_settles() {
     // Target: meniscus depth within 0.01 W of W (1 - sin theta) / (2 cos theta). Measured at
     // W/dx = 20: -0.0041 W, angles +1.25 / +0.50 deg (120 deg: -0.0033 W, +1.07 / +0.32;
     // 30 deg: -0.0115 W, +2.5 / +1.5).
@@ -227,6 +227,17 @@ fn container_meniscus_at_60_degrees() {
             ("contact_angle_right", 1.5),
         ],
     );
+    // By 6 reference times the meniscus is at rest (the worse wall's angle error spreads over
+    // less than 0.5 deg in the closing fifth of the run); 0.6 of one into its relaxation from a
+    // flat layer, it is not (measured at W/dx 16: 2.91 .. 4.28 deg), and the run says so.
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    let (s, _, _) = run_scene(&super::support::preset(
+        "container",
+        &[("theta", "60"), ("resolution", "16"), ("end_times", "0.6")],
+    ));
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    let codes: Vec<_> = s.warnings.iter().map(|w| w.code.as_str()).collect();
+    assert_eq!(codes, ["not_settled"], "{:?}", s.warnings);
 }
 
 #[test]

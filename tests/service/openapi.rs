@@ -91,3 +91,26 @@ async fn the_router_answers_every_documented_route() {
     }
     server.shutdown().await;
 }
+
+/// Every run-warning code the engine can write is listed where users look it up: the summary's
+/// schema in `api/openapi.yaml` and the README; and each is written under its documented name.
+#[test]
+fn every_warning_code_is_documented() {
+    use meniscus::engine::quality::WarningCode;
+    let root = env!("CARGO_MANIFEST_DIR");
+    for file in ["api/openapi.yaml", "README.md"] {
+        let text = std::fs::read_to_string(format!("{root}/{file}")).expect("doc");
+        for code in WarningCode::ALL {
+            assert!(
+                text.contains(&format!("`{code}`")),
+                "{file} does not list the warning code `{code}`"
+            );
+        }
+    }
+    for code in WarningCode::ALL {
+        let json = serde_json::to_value(code).expect("code to JSON");
+        assert_eq!(json, serde_json::json!(code.as_str()));
+        assert_eq!(WarningCode::from_name(code.as_str()), Some(code));
+    }
+    assert_eq!(WarningCode::from_name("settled"), None);
+}
