@@ -1,8 +1,9 @@
 //! The validation case lists. Targets come from the physics issues (#3 surface tension,
 //! #4 wetting); each metric says which. Resolutions are chosen so that the full list runs in
-//! about 40 minutes on one core of the 2-core reference machine and the quick list in a few
-//! minutes: below R0/dx = 8 (sessile) and W/dx = 16 (container) the contact-angle diagnostics
-//! find too few contour points to fit a circle, so those are the smallest resolutions used.
+//! about 75 minutes on one core of the 2-core reference machine (72 in the report of
+//! 2026-12-22) and the quick list in a few minutes: below R0/dx = 8 (sessile) and W/dx = 16
+//! (container) the contact-angle diagnostics find too few contour points to fit a circle, so
+//! those are the smallest resolutions used.
 
 use std::collections::BTreeMap;
 
@@ -113,6 +114,7 @@ fn sessile_case(
     }
 }
 
+#[derive(Clone)]
 struct Plan {
     static_drop: Vec<f64>,
     square: Vec<f64>,
@@ -125,6 +127,9 @@ struct Plan {
     sessile: Vec<f64>,
     sessile_angles: Vec<f64>,
     sessile_end_times: f64,
+    /// The end time of the settled runs (the preset's scheme run until the drop is at rest, to
+    /// read equilibrium figures); `None` leaves those cases out.
+    settled_end_times: Option<f64>,
     container: Vec<f64>,
     container_end_times: f64,
 }
@@ -224,6 +229,24 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             ],
         ));
     }
+    // Issue #4 case 1 asks for the equilibrium angle: the same drops with the preset's scheme run
+    // to its own end time, long enough for the 6-reference-time runs' `not_settled` drops to come
+    // to rest (issue #4 notes, session 27). The 6-time rows stay: they are Gerris's run length.
+    if let Some(end) = plan.settled_end_times {
+        let settled = Plan {
+            sessile_end_times: end,
+            ..plan.clone()
+        };
+        for &theta in &plan.sessile_angles {
+            v.push(sessile_case(
+                &settled,
+                theta,
+                "sessile-settled",
+                ", the preset's scheme (contact-line force), run to rest",
+                &[],
+            ));
+        }
+    }
     // Issue #4 case 4: the 60 deg drop on the side walls and the ceiling (the same physics
     // rotated), with the preset's scheme (the contact-line force scheme since session 23); only
     // in plans that sweep 60 deg.
@@ -301,6 +324,7 @@ pub fn full_cases() -> Vec<CaseSpec> {
         sessile: vec![8.0, 10.0, 12.0],
         sessile_angles: SESSILE_ANGLES.to_vec(),
         sessile_end_times: 6.0,
+        settled_end_times: Some(20.0),
         container: vec![16.0, 20.0, 24.0],
         container_end_times: 6.0,
     })
@@ -319,6 +343,7 @@ pub fn quick_cases() -> Vec<CaseSpec> {
         sessile: vec![8.0, 9.0, 10.0],
         sessile_angles: vec![30.0, 90.0, 150.0],
         sessile_end_times: 2.0,
+        settled_end_times: None,
         container: vec![16.0, 17.0, 18.0],
         container_end_times: 2.0,
     })
