@@ -683,11 +683,7 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         .push("liquid_area", get("liquid_area_contour") / area - 1.0);
     // Time to equilibrium: the first output time from which both angles stayed within 1 deg
     // of theta (NaN while they are not within it).
-    let dev = (al - theta_deg).abs().max((ar - theta_deg).abs());
-    if sim.history.last().map(|h| h[0]) != Some(sim.time) {
-        sim.history
-            .push([sim.time, if dev.is_finite() { dev } else { f64::INFINITY }]);
-    }
+    record_angle_error(sim, (al - theta_deg).abs().max((ar - theta_deg).abs()));
     let settled = sim
         .history
         .iter()
@@ -697,11 +693,24 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         "time_to_within_1deg",
         sim.history.get(settled).map_or(f64::NAN, |h| h[0]),
     );
-    // At the end: are these numbers the equilibrium's (engine::quality::SETTLE_DEG)?
+    cv
+}
+
+/// Keep (time, worse side's |contact-angle error| deg) of this record in the case history (an
+/// undefined angle, a lost line, as infinite), once per output time; at the final record judge
+/// whether the run settled (engine::quality::SETTLE_DEG), so its numbers are the equilibrium's.
+fn record_angle_error(sim: &mut Simulation, worse: f64) {
+    if sim.history.last().map(|h| h[0]) != Some(sim.time) {
+        let e = if worse.is_finite() {
+            worse
+        } else {
+            f64::INFINITY
+        };
+        sim.history.push([sim.time, e]);
+    }
     if sim.finished() {
         sim.quality.check_settled(&sim.history);
     }
-    cv
 }
 
 /// The meniscus depth between two vertical walls a gap w apart under gravity along -y (CASES.md,
@@ -762,9 +771,8 @@ fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<
 
 /// Container (CASES.md): both side walls at theta; meniscus depth (contact height minus centre
 /// height) d = W (1 - sin theta) / (2 cos theta) without gravity, [`container_gravity`] with it.
-/// Angle errors in degrees, the depth error as a fraction of W (the measure). The
-/// history keeps (time, worse wall's |angle error|) per record, and at the end the run is judged
-/// settled or not by the sessile drop's rule (engine::quality::SETTLE_DEG).
+/// Angle errors in degrees, the depth error as a fraction of W (the measure); settled or
+/// not judged as the sessile drop's ([`record_angle_error`]).
 pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     let scene = sim.scene();
     // Without gravity the meniscus is an arc, under gravity the first-integral profile.
@@ -798,16 +806,10 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
         get("contact_angle_right") - theta_deg,
     );
     cv.errors.push("meniscus_depth", (measured - depth) / w);
-    let dev = (get("contact_angle_left") - theta_deg)
+    let worse = (get("contact_angle_left") - theta_deg)
         .abs()
         .max((get("contact_angle_right") - theta_deg).abs());
-    if sim.history.last().map(|h| h[0]) != Some(sim.time) {
-        sim.history
-            .push([sim.time, if dev.is_finite() { dev } else { f64::INFINITY }]);
-    }
-    if sim.finished() {
-        sim.quality.check_settled(&sim.history);
-    }
+    record_angle_error(sim, worse);
     cv
 }
 

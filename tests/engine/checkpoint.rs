@@ -70,6 +70,24 @@ fn corrupt_checkpoints_are_refused() {
     let mut bad = bytes.clone();
     bad[0] = b'X';
     assert!(restore(&bad).is_err());
+    // A warning whose code the engine does not know (the same length, so the framing holds).
+    let mut sim = sim;
+    sim.quality.seen.push(meniscus::engine::quality::Warning {
+        code: meniscus::engine::quality::WarningCode::ContactLineLost,
+        message: "m".into(),
+        time: 0.5,
+        side: None,
+    });
+    let mut bytes = save(&sim);
+    assert!(restore(&bytes).is_ok());
+    let code = b"contact_line_lost";
+    let at = bytes
+        .windows(code.len())
+        .position(|w| w == code)
+        .expect("the code in the checkpoint");
+    bytes[at..at + code.len()].copy_from_slice(b"contact_line_gone");
+    let e = restore(&bytes).err().expect("an unknown code is refused");
+    assert!(e.to_string().contains("contact_line_gone"), "{e}");
 }
 
 #[test]
