@@ -799,17 +799,14 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
         cv.analytic
             .push("pressure_jump", 2.0 * sigma * theta.cos() / w);
     }
-    cv.errors
-        .push("contact_angle_left", get("contact_angle_left") - theta_deg);
-    cv.errors.push(
-        "contact_angle_right",
+    let (el, er) = (
+        get("contact_angle_left") - theta_deg,
         get("contact_angle_right") - theta_deg,
     );
+    cv.errors.push("contact_angle_left", el);
+    cv.errors.push("contact_angle_right", er);
     cv.errors.push("meniscus_depth", (measured - depth) / w);
-    let worse = (get("contact_angle_left") - theta_deg)
-        .abs()
-        .max((get("contact_angle_right") - theta_deg).abs());
-    record_angle_error(sim, worse);
+    record_angle_error(sim, el.abs().max(er.abs()));
     cv
 }
 

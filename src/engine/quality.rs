@@ -200,10 +200,10 @@ impl Quality {
 
     /// At the final record of a run that relaxes to an equilibrium (a sessile drop, a container's
     /// meniscus): `errors` holds (time s, worse-side |contact-angle error| deg) per record, in
-    /// time order. When the
-    /// records of the closing [`SETTLE_FRACTION`] of the run (at least [`SETTLE_RECORDS`] of
-    /// them, all finite) spread over more than [`SETTLE_DEG`], the liquid is still relaxing or
-    /// rocking and its final numbers are not the equilibrium's: warned `not_settled`.
+    /// time order. When the records of the closing [`SETTLE_FRACTION`] of the run (at least
+    /// [`SETTLE_RECORDS`] of them, all finite) spread over more than [`SETTLE_DEG`], the liquid
+    /// is still relaxing or rocking and its final numbers are not the equilibrium's: warned
+    /// `not_settled`.
     pub fn check_settled(&mut self, errors: &[[f64; 2]]) {
         let Some(&[t, last]) = errors.last() else {
             return;

@@ -85,25 +85,22 @@ fn oscillating_case(
 }
 
 /// A sessile drop from a half-disc at `theta` (deg), no gravity, equal densities, the plan's
-/// resolutions and end time, with `extra` scene settings: case id `{prefix}-{theta}`, `scheme`
-/// appended to the title's description.
+/// resolutions, `end_times` reference times, with `extra` scene settings: case id
+/// `{prefix}-{theta}`, `scheme` appended to the title's description.
 fn sessile_case(
     plan: &Plan,
+    end_times: f64,
     theta: f64,
     prefix: &str,
     scheme: &str,
     extra: &[(&str, Value)],
 ) -> CaseSpec {
-    let mut p = vec![
-        ("theta", json!(theta)),
-        ("end_times", json!(plan.sessile_end_times)),
-    ];
+    let mut p = vec![("theta", json!(theta)), ("end_times", json!(end_times))];
     p.extend_from_slice(extra);
     CaseSpec {
         id: format!("{prefix}-{theta}"),
         title: format!(
-            "Sessile drop from a half-disc, theta = {theta} deg, no gravity, equal densities, {} reference times{scheme}: circular cap of the same area",
-            plan.sessile_end_times
+            "Sessile drop from a half-disc, theta = {theta} deg, no gravity, equal densities, {end_times} reference times{scheme}: circular cap of the same area"
         ),
         preset: "sessile-drop".into(),
         params: params(&p),
@@ -114,7 +111,6 @@ fn sessile_case(
     }
 }
 
-#[derive(Clone)]
 struct Plan {
     static_drop: Vec<f64>,
     square: Vec<f64>,
@@ -208,6 +204,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
     for &theta in &plan.sessile_angles {
         v.push(sessile_case(
             &plan,
+            plan.sessile_end_times,
             theta,
             "sessile",
             ", level-set wall condition (contact_line fitted)",
@@ -219,6 +216,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
     for &theta in &plan.sessile_angles {
         v.push(sessile_case(
             &plan,
+            plan.sessile_end_times,
             theta,
             "sessile-force",
             ", contact-line force scheme (shifting 0.1, stabilised projection 0.01)",
@@ -233,13 +231,10 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
     // to its own end time, long enough for the 6-reference-time runs' `not_settled` drops to come
     // to rest (issue #4 notes, session 27). The 6-time rows stay: they are Gerris's run length.
     if let Some(end) = plan.settled_end_times {
-        let settled = Plan {
-            sessile_end_times: end,
-            ..plan.clone()
-        };
         for &theta in &plan.sessile_angles {
             v.push(sessile_case(
-                &settled,
+                &plan,
+                end,
                 theta,
                 "sessile-settled",
                 ", the preset's scheme (contact-line force), run to rest",
@@ -258,6 +253,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
         ] {
             v.push(sessile_case(
                 &plan,
+                plan.sessile_end_times,
                 60.0,
                 &format!("sessile-{name}"),
                 &format!(
