@@ -162,6 +162,22 @@ pub fn codes(warnings: &[Warning]) -> Vec<&'static str> {
     codes
 }
 
+/// `*warned: code, code*` for a report's status cell; None without warnings.
+pub fn warned_cell(warnings: &[Warning]) -> Option<String> {
+    let codes = codes(warnings);
+    (!codes.is_empty()).then(|| format!("*warned: {}*", codes.join(", ")))
+}
+
+impl Warning {
+    /// The warning as a Markdown list item's text: `` `code` (t = first seen s): message ``.
+    pub fn markdown(&self) -> String {
+        format!(
+            "`{}` (t = {:.4e} s): {}",
+            self.code, self.time, self.message
+        )
+    }
+}
+
 impl std::fmt::Display for Warning {
     /// `code (t = first seen s): message`, as `meniscus run` and the reports print it.
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {

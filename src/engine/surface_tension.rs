@@ -221,7 +221,8 @@ impl Interface {
 /// phi_i <- phi_i + beta (d_i - phi_i) (`scheme.reinit_relaxation`).
 /// With `check` = (scratch, tol) (`scheme.reinit_check`), every particle of the band whose new
 /// (or refused, hence kept) value differs from its distance to the sampled zero level
-/// ([`ZeroLevel`]) by more than tol takes that distance instead.
+/// ([`ZeroLevel`]) by more than tol takes that distance instead, and a closest point farther
+/// than h / 2 from every fluid particle is refused.
 /// Returns the number of particles re-initialised.
 pub fn reinitialise(
     parts: &mut Particles,
@@ -236,6 +237,9 @@ pub fn reinitialise(
     let nw = parts.n_wall;
     let phi = parts.phi.clone();
     let x = &parts.x;
+    // Part of the checked scheme: alone it changed the unchecked schemes' moving-line results
+    // by up to 10 deg and made an unshifted 90 -> 120 deg dewetting diverge (session 30).
+    let in_cloud = check.is_some();
     // Taylor model of every particle: value, gradient, Hessian.
     let model: Vec<[f64; 6]> = (0..n)
         .into_par_iter()
@@ -333,8 +337,12 @@ pub fn reinitialise(
             // near the level): re-initialisation repairs drift; a larger change is a spurious
             // zero of an extrapolated model, which would otherwise ratchet phi towards zero
             // step after step (measured next to walls under a spreading drop).
+            // With the check it must also lie within h / 2 of a fluid particle: a zero that only
+            // a model extrapolated past the cloud has (inside a wall, 3 spacings below the first
+            // layer ahead of a spreading line, measured) is not the interface.
             let (j, d) = nearest(i, [x[i][0] + q[0], x[i][1] + q[1]], x[i]);
-            let on_level = eval(j, d).0.abs() < 1e-3 * band;
+            let on_level = eval(j, d).0.abs() < 1e-3 * band
+                && (!in_cloud || d[0] * d[0] + d[1] * d[1] <= 0.25 * h * h);
             let normalised = phi[i].abs() / g2.sqrt();
             let small = (dist - normalised).abs() <= 0.25 * normalised + 0.1 * h;
             if !dist.is_finite() || dist > 2.0 * band || !ok || !on_level || !small {

@@ -360,7 +360,12 @@ pub struct Scheme {
     /// sampled distance replaces it. 0, the default, is off. It repairs a phi that a
     /// re-initialisation next to a wall has ratcheted towards zero under a receding 150 deg
     /// line (then read as a drop lifted off the wall); as the default (0.5) it changes other
-    /// moving-line results by degrees either way (issue #4 note, session 17).
+    /// moving-line results by degrees either way (issue #4 note, session 17). With the check
+    /// a closest point farther than h / 2 from every fluid particle is also refused: ahead of a
+    /// line spreading to 30 deg the gas keeps stale carried phi whose neighbours' models grow a
+    /// false zero along (and inside) the wall that runs into the line; 0.5 with that refusal
+    /// keeps a 30 deg spread stable to 20 reference times at R0/dx 10 and 12, where the
+    /// unchecked preset breaks up (issue #4 note, session 29).
     #[serde(default)]
     pub reinit_check: f64,
     /// Particle-shifting coefficient C (METHOD.md 5c found 0.5 for a high-density-ratio drop);

@@ -241,6 +241,19 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
                 &[],
             ));
         }
+        // The same with the re-initialisation checked against the sampled zero level (and its
+        // in-cloud refusal): it keeps the 30 deg spread stable at R0/dx 10 and 12, where the
+        // unchecked preset breaks up (issue #4 note, session 29); not the preset's default.
+        for &theta in &plan.sessile_angles {
+            v.push(sessile_case(
+                &plan,
+                end,
+                theta,
+                "sessile-checked",
+                ", the preset's scheme with re-initialisation check 0.5, run to rest",
+                &[("scheme.reinit_check", json!(0.5))],
+            ));
+        }
     }
     // Issue #4 case 4: the 60 deg drop on the side walls and the ceiling (the same physics
     // rotated), with the preset's scheme (the contact-line force scheme since session 23); only

@@ -121,11 +121,9 @@ impl RunReport {
 
     /// The status with the codes of its warnings, for the tables.
     pub fn status_cell(&self) -> String {
-        let codes = crate::engine::quality::codes(&self.warnings);
-        if codes.is_empty() {
-            self.status.clone()
-        } else {
-            format!("{} (*warned: {}*)", self.status, codes.join(", "))
+        match crate::engine::quality::warned_cell(&self.warnings) {
+            Some(w) => format!("{} ({w})", self.status),
+            None => self.status.clone(),
         }
     }
 }
@@ -755,11 +753,7 @@ impl Report {
                     c.id, c.code, c.resolution_name, r.resolution, r.status
                 );
                 for w in &r.warnings {
-                    let _ = writeln!(
-                        warned,
-                        "  - `{}` (t = {:.4e} s): {}",
-                        w.code, w.time, w.message
-                    );
+                    let _ = writeln!(warned, "  - {}", w.markdown());
                 }
             }
         }

@@ -727,11 +727,11 @@ fn limit_share(r: &StiffRun) -> String {
 }
 
 fn status_word(r: &StiffRun) -> String {
-    if r.completed() && !r.warnings.is_empty() {
-        let codes = crate::engine::quality::codes(&r.warnings);
-        format!("completed, *warned: {}*", codes.join(", "))
-    } else if r.completed() {
-        "completed".into()
+    if r.completed() {
+        match crate::engine::quality::warned_cell(&r.warnings) {
+            Some(w) => format!("completed, {w}"),
+            None => "completed".into(),
+        }
     } else {
         format!("**{}**", r.status)
     }
@@ -1058,7 +1058,7 @@ impl StabilityReport {
             for r in warned {
                 let _ = writeln!(s, "- `{}` ({}):", r.id, r.title);
                 for w in &r.warnings {
-                    let _ = writeln!(s, "  - `{}` (t = {:.4e} s): {}", w.code, w.time, w.message);
+                    let _ = writeln!(s, "  - {}", w.markdown());
                 }
             }
         }

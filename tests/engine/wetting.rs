@@ -434,6 +434,26 @@ fn force_contact_line_spreads_to_30_degrees_over_seeds() {
 }
 
 #[test]
+fn checked_reinitialisation_keeps_a_long_30_degree_spread_settled() {
+    // The preset run to rest (20 reference times, R0/dx 10) with the re-initialisation
+    // checked against the sampled zero level (`scheme.reinit_check` 0.5, with its in-cloud
+    // refusal). Unchecked, the gas ahead of the line keeps a stale phi that re-initialisation
+    // ratchets to zero along the first wall layer: measured -2.26 deg and not settled at
+    // R0/dx 10, break-up at 12. Checked (measured): +0.89 deg, width -0.67 %, height +2.2 %,
+    // area +1.68 % (the 1 % target NOT met, as at 6 reference times), at rest (no warning).
+    let s = run_sessile(&[
+        ("theta", "30"),
+        ("resolution", "10"),
+        ("end_times", "20"),
+        ("scheme.reinit_check", "0.5"),
+    ]);
+    let (worse, area) = worse_side_and_area(&s);
+    assert!(worse < 1.2 && area.abs() < 0.02, "{worse} {area}");
+    super::support::assert_errors_within(&s, &[("base_width", 0.01), ("height", 0.025)]);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+}
+
+#[test]
 fn force_contact_line_holds_on_a_side_wall_and_the_ceiling() {
     // The 60 deg drop of seed 0 rotated onto x_max and the ceiling (same physics). Measured:
     // x_max -0.08 / -0.23, ceiling -0.55 / -0.59 deg, area +0.43 / +0.41 % (x_min, not run
