@@ -509,4 +509,5 @@ components:
             The engine's run summary (what `meniscus run` writes as summary.json). Its `warnings`
             (absent when none) list what makes a completed run's numbers doubtful, each
             {code, message, time (s, first seen), side?}: `capillary_length_unresolved`,
-            `contact_line_lost`, `liquid_area_changed`, `contour_area_changed`, `not_settled`.
+            `contact_line_lost`, `wall_reached`, `liquid_area_changed`, `contour_area_changed`,
+            `not_settled`.

@@ -189,12 +189,18 @@ pub fn save(sim: &Simulation) -> Vec<u8> {
     let q = &sim.quality;
     w.f64(q.initial_area.unwrap_or(f64::NAN));
     w.f64(q.initial_contour.unwrap_or(f64::NAN));
-    w.u64(
-        q.touched
-            .iter()
+    // Bits 0-3 the walls touched, 4-7 those touched at the first record and bit 8 set when that
+    // is known (a checkpoint written before it was kept reads as unknown: the next record sets it).
+    let bits = |w: &[bool; 4], shift: usize| -> u64 {
+        w.iter()
             .enumerate()
-            .map(|(k, &t)| (t as u64) << k)
-            .sum(),
+            .map(|(k, &t)| (t as u64) << (k + shift))
+            .sum()
+    };
+    w.u64(
+        bits(&q.touched, 0)
+            + q.initial_walls
+                .map_or(0, |walls| bits(&walls, 4) + (1 << 8)),
     );
     w.u64(q.seen.len() as u64);
     for x in &q.seen {
@@ -383,6 +389,8 @@ pub fn restore_with_limits(
         sim.quality.initial_contour = contour.is_finite().then_some(contour);
         let mask = r.u64()?;
         sim.quality.touched = [0, 1, 2, 3].map(|k| mask >> k & 1 == 1);
+        sim.quality.initial_walls =
+            (mask >> 8 & 1 == 1).then(|| [4, 5, 6, 7].map(|k| mask >> k & 1 == 1));
         let count = r.u64()?;
         if count > 64 {
             return Err(EngineError::Checkpoint("too many warnings".into()));

@@ -1,8 +1,9 @@
 //! Warnings about a result that are not failures (issue #7: a run must either run or say clearly
 //! why not). A run that trips no guard can still end with numbers users must not read: a
 //! capillary length the particles do not resolve where a contact line sits on a wall, a drop
-//! that has left the wall it was to wet, a contour that no longer encloses the liquid, a drop
-//! or meniscus whose angle is still moving when the run ends. Each is checked at every output
+//! that has left the wall it was to wet, a drop that has spread into a wall of the box it did not
+//! touch at the start, a contour that no longer encloses the liquid, a drop or meniscus whose
+//! angle is still moving when the run ends. Each is checked at every output
 //! record (the last at the final record) and reported once, with the simulated time it was
 //! first seen, in `summary.json` `warnings`.
 //!
@@ -55,13 +56,17 @@ pub enum WarningCode {
     ContourAreaChanged,
     /// The worse side's angle error still spread over more than [`SETTLE_DEG`] at the end.
     NotSettled,
+    /// The liquid reached a wall it did not touch at the first record (a drop spreading into
+    /// the side of its box).
+    WallReached,
 }
 
 impl WarningCode {
     /// Every code, in the order the documentation lists them.
-    pub const ALL: [WarningCode; 5] = [
+    pub const ALL: [WarningCode; 6] = [
         WarningCode::CapillaryLengthUnresolved,
         WarningCode::ContactLineLost,
+        WarningCode::WallReached,
         WarningCode::LiquidAreaChanged,
         WarningCode::ContourAreaChanged,
         WarningCode::NotSettled,
@@ -75,6 +80,7 @@ impl WarningCode {
             WarningCode::LiquidAreaChanged => "liquid_area_changed",
             WarningCode::ContourAreaChanged => "contour_area_changed",
             WarningCode::NotSettled => "not_settled",
+            WarningCode::WallReached => "wall_reached",
         }
     }
 
@@ -113,6 +119,8 @@ pub struct Quality {
     pub initial_contour: Option<f64>,
     /// Wall sides the liquid has touched at some record.
     pub touched: [bool; 4],
+    /// Wall sides the liquid touched at the first record (None before it).
+    pub initial_walls: Option<[bool; 4]>,
     /// Warnings seen, in the order first seen.
     pub seen: Vec<Warning>,
 }
@@ -307,6 +315,8 @@ impl Quality {
         if nw == 0 {
             return;
         }
+        let initial = self.initial_walls;
+        let mut now = [false; 4];
         for (s, b) in scene.sides().iter().enumerate() {
             if !b.is_wall() {
                 continue;
@@ -343,6 +353,22 @@ impl Quality {
                     }
                 }
             }
+            now[s] = liquid;
+            if liquid && initial.is_some_and(|w| !w[s]) {
+                self.note(
+                    WarningCode::WallReached,
+                    Some(s),
+                    t,
+                    format!(
+                        "liquid within 1.5 spacings of the wall {} at t = {t:.4e} s, which the \
+                         liquid did not touch at the start: the drop has spread or drifted into \
+                         another wall of its box and is confined by it, so its angles, width \
+                         and height are not those of the free drop (a wider box would tell; \
+                         the sessile-drop preset's `margin`)",
+                        SIDES[s]
+                    ),
+                );
+            }
             if liquid {
                 self.touched[s] = true;
             } else if self.touched[s] {
@@ -358,6 +384,9 @@ impl Quality {
                     ),
                 );
             }
+        }
+        if initial.is_none() {
+            self.initial_walls = Some(now);
         }
         // One contact line of a drop on a wall: its half's fitted circle no longer meets the
         // wall (the angle is clamped to 180 deg).

@@ -463,6 +463,7 @@ fn presets() -> Vec<Preset> {
                     p("viscosity_out", 0.2, 1e-8, 1e3, "outer viscosity (Pa s)"),
                     p("bond", 0.0, 0.0, 100.0, "Bond number (rho_in - rho_out) g R0^2 / sigma, gravity towards the wall"),
                     p("side", 2.0, 0.0, 3.0, "wall: 0 x_min, 1 x_max, 2 y_min (floor), 3 y_max (ceiling)"),
+                    p("margin", 1.0, 0.25, 20.0, "clearance along the wall between the widest expected base (start, equilibrium cap, puddle) and each end of the box, in R0; an inertial drop (small Oh) overshoots its equilibrium base"),
                     p("end_times", 20.0, 0.1, 1e4, "end time in units of max(mu_in R0 / sigma, sqrt(rho_in R0^3 / sigma))"),
                 ],
             }
@@ -504,9 +505,11 @@ fn presets() -> Vec<Preset> {
                 } else {
                     0.0
                 };
-                // Along the wall: the widest of the start, the end and the puddle, plus R0 each
-                // side; away from it: the taller plus 1.2 R0.
-                let along = w_f.max(w_i).max(w_g).max(2.0 * r0) + 2.0 * r0;
+                // Along the wall: the widest of the start, the end and the puddle, plus `margin`
+                // R0 each side (the water drop of the stiff suite spreading from 90 to 30 deg at
+                // Oh 0.004 overshoots its 4.2 R0 base into the ends of a 6.2 R0 box: issue #7
+                // note, session 31); away from it: the taller plus 1.2 R0.
+                let along = w_f.max(w_i).max(w_g).max(2.0 * r0) + 2.0 * a["margin"] * r0;
                 let normal = h_f.max(h_i).max(r0) + 1.2 * r0;
                 let side = a["side"].round() as usize;
                 // The circle's centre sits -R cos(theta0) from the wall, mid-wall.

@@ -15,6 +15,7 @@ fn check(scene: meniscus::Scene, before: usize, after: usize) {
     a.quality.initial_area = Some(1.25);
     a.quality.initial_contour = Some(1.5);
     a.quality.touched = [true, false, true, false];
+    a.quality.initial_walls = Some([false, false, true, false]);
     a.quality.seen.push(meniscus::engine::quality::Warning {
         code: meniscus::engine::quality::WarningCode::ContactLineLost,
         message: "the left half ... at t = 1 s".into(),

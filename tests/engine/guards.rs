@@ -287,3 +287,56 @@ fn warnings_name_an_unresolved_capillary_length_a_lost_contact_line_and_lost_liq
     assert_eq!(sim.quality.warnings().len(), 3);
     assert!(sim.quality.warnings().iter().all(|w| w.time == 0.25));
 }
+
+#[test]
+fn a_drop_that_reaches_a_side_wall_of_its_box_is_warned() {
+    use meniscus::engine::diagnostics::record;
+    let observe = |sim: &mut Simulation| {
+        let (rec, _) = record(sim);
+        let mut q = std::mem::take(&mut sim.quality);
+        q.observe(sim, &rec);
+        sim.quality = q;
+    };
+    let walls = |sim: &Simulation| -> Vec<Option<String>> {
+        sim.quality
+            .warnings()
+            .into_iter()
+            .filter(|w| w.code.as_str() == "wall_reached")
+            .map(|w| w.side)
+            .collect()
+    };
+    // A 90 deg half-disc on the floor, R0 from each side wall: at the first record it touches
+    // the floor only, and that is the start, not a warning.
+    let scene = preset("sessile-drop", &[("theta", "90"), ("resolution", "8")]);
+    let mut sim = Simulation::new(&scene).expect("scene");
+    observe(&mut sim);
+    assert!(
+        sim.quality.warnings().is_empty(),
+        "{:?}",
+        sim.quality.warnings()
+    );
+    assert_eq!(sim.quality.initial_walls, Some([false, false, true, false]));
+    // Liquid next to x_max low on the floor (as an inertial drop spreading past its box, the
+    // stiff suite's water-sessile-30): warned once, on x_max only, dated when first seen.
+    let (nw, dx, x1) = (sim.parts.n_wall, sim.dx, sim.domain.max[0]);
+    for i in nw..sim.parts.len() {
+        let p = sim.parts.x[i];
+        if x1 - p[0] < 1.5 * dx && p[1] < 2.0 * dx {
+            sim.parts.phase[i] = 1;
+            sim.parts.phi[i] = 0.5 * dx;
+        }
+    }
+    sim.time = 0.25;
+    observe(&mut sim);
+    assert_eq!(walls(&sim), vec![Some("x_max".to_string())]);
+    sim.time = 0.5;
+    observe(&mut sim);
+    assert_eq!(walls(&sim), vec![Some("x_max".to_string())]);
+    let w = sim.quality.warnings();
+    let w = w
+        .iter()
+        .find(|w| w.code.as_str() == "wall_reached")
+        .unwrap();
+    assert_eq!(w.time, 0.25);
+    assert!(w.message.contains("x_max"), "{}", w.message);
+}

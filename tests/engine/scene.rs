@@ -183,6 +183,27 @@ fn sessile_preset_box_holds_the_puddle_under_gravity() {
             "Bond {bond}: {w}"
         );
     }
+    // `margin` (R0 of clearance at each end, default 1) widens the box along the wall only, and
+    // keeps the drop centred.
+    let mut p = std::collections::BTreeMap::new();
+    p.insert("theta".to_string(), serde_json::json!(30.0));
+    let narrow = presets::build("sessile-drop", &p).unwrap();
+    p.insert("margin".to_string(), serde_json::json!(3.0));
+    let wide = presets::build("sessile-drop", &p).unwrap();
+    validate_scene(&wide, &Limits::default()).unwrap();
+    let w = |s: &meniscus::Scene| s.domain.max[0] - s.domain.min[0];
+    assert!(
+        (w(&wide) - w(&narrow) - 4.0).abs() < 1e-9,
+        "{} {}",
+        w(&wide),
+        w(&narrow)
+    );
+    assert_eq!(wide.domain.max[1], narrow.domain.max[1]);
+    let cx = match &wide.regions[0].shape {
+        meniscus::scene::Shape::Circle { center, .. } => center[0],
+        other => panic!("{other:?}"),
+    };
+    assert!((cx - 0.5 * w(&wide)).abs() < 1e-9);
 }
 
 #[test]
