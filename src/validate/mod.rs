@@ -534,52 +534,59 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
         };
         out.push((format!("time_{id}.svg"), p.title.clone(), render(&p)));
     }
-    let mut angle_series = Vec::new();
     // Cases whose angle is a metric (under gravity the shape is no circle: its circle-fit angle
-    // is not the contact angle).
-    for c in r
+    // is not the contact angle), each with its finest run that has a history.
+    let angle_cases: Vec<(&report::CaseReport, &report::RunReport)> = r
         .cases
         .iter()
         .filter(|c| c.code == "meniscus" && c.metrics.iter().any(|m| m.key == "contact_angle"))
-    {
-        let Some(run) = c.runs.iter().rev().find(|x| !x.angle_history.is_empty()) else {
-            continue;
-        };
-        let group = angle_series.len() / 2;
-        for (side, k, dashed) in [("left", 1, false), ("right", 2, true)] {
-            angle_series.push(Series {
-                name: format!(
-                    "{} {} = {} {side}{}",
-                    c.id,
-                    c.resolution_name,
-                    run.resolution,
-                    if run.status == "completed" {
-                        String::new()
-                    } else {
-                        format!(" ({})", run.status)
-                    }
-                ),
-                points: run
-                    .angle_history
-                    .iter()
-                    .filter_map(|h| Some((h[0]?, h[k]?)))
-                    .collect(),
-                dashed,
-                line_only: true,
-                colour: Some(group),
-            });
+        .filter_map(|c| {
+            Some((
+                c,
+                c.runs.iter().rev().find(|x| !x.angle_history.is_empty())?,
+            ))
+        })
+        .collect();
+    for (file, what, cases) in angle_plot_groups(&angle_cases) {
+        let mut series = Vec::new();
+        for (group, (c, run)) in cases.iter().enumerate() {
+            for (side, k, dashed) in [("left", 1, false), ("right", 2, true)] {
+                series.push(Series {
+                    name: format!(
+                        "{} {} = {} {side}{}",
+                        c.id,
+                        c.resolution_name,
+                        run.resolution,
+                        if run.status == "completed" {
+                            String::new()
+                        } else {
+                            format!(" ({})", run.status)
+                        }
+                    ),
+                    points: run
+                        .angle_history
+                        .iter()
+                        .filter_map(|h| Some((h[0]?, h[k]?)))
+                        .collect(),
+                    dashed,
+                    line_only: true,
+                    colour: Some(group),
+                });
+            }
         }
-    }
-    if !angle_series.is_empty() {
         let p = PlotSpec {
-            title: "Contact angle over time (circle fit; finest resolution of each case)".into(),
+            title: if what.is_empty() {
+                "Contact angle over time (circle fit; finest resolution of each case)".into()
+            } else {
+                format!("Contact angle over time{what} (circle fit, finest runs)")
+            },
             x_label: "time (s)".into(),
             y_label: "contact angle (deg)".into(),
             x_log: false,
             y_log: false,
-            series: angle_series,
+            series,
         };
-        out.push(("contact_angle_time.svg".into(), p.title.clone(), render(&p)));
+        out.push((file, p.title.clone(), render(&p)));
     }
     // The peers' angle histories (finest run of each case), on a plot of their own.
     let peer_series: Vec<Series> = r
@@ -620,6 +627,73 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
         ));
     }
     out
+}
+
+/// The cases of one contact-angle plot, each with its run.
+type AngleCases<'a, T> = Vec<(&'a report::CaseReport, T)>;
+
+/// Most cases on one contact-angle-over-time plot (two lines each: more and its legend
+/// overflows).
+const ANGLE_PLOT_CASES: usize = 6;
+
+/// The contact-angle-over-time plots as (file, title part, cases): one plot while the cases fit
+/// ([`ANGLE_PLOT_CASES`]); otherwise one per family (the id without its trailing `-<angle>`:
+/// `sessile-force-60` is of `sessile-force`), the families of a single case together on one
+/// more plot, in the report's order.
+fn angle_plot_groups<'a, T: Copy>(
+    cases: &[(&'a report::CaseReport, T)],
+) -> Vec<(String, String, AngleCases<'a, T>)> {
+    if cases.is_empty() {
+        return Vec::new();
+    }
+    if cases.len() <= ANGLE_PLOT_CASES {
+        return vec![(
+            "contact_angle_time.svg".into(),
+            String::new(),
+            cases.to_vec(),
+        )];
+    }
+    let family = |id: &str| -> String {
+        match id.rsplit_once('-') {
+            Some((head, tail))
+                if !tail.is_empty() && tail.chars().all(|ch| ch.is_ascii_digit()) =>
+            {
+                head.to_string()
+            }
+            _ => id.to_string(),
+        }
+    };
+    let mut families: Vec<(String, AngleCases<'a, T>)> = Vec::new();
+    for &(c, run) in cases {
+        let f = family(&c.id);
+        match families.iter_mut().find(|(name, _)| *name == f) {
+            Some((_, members)) => members.push((c, run)),
+            None => families.push((f, vec![(c, run)])),
+        }
+    }
+    let mut groups = Vec::new();
+    let mut single = Vec::new();
+    for (f, members) in families {
+        if members.len() == 1 {
+            single.extend(members);
+        } else {
+            // A family larger than a plot still gets one: its legend is the cost of keeping
+            // the family's lines together.
+            groups.push((
+                format!("contact_angle_time_{f}.svg"),
+                format!(": {f}-*"),
+                members,
+            ));
+        }
+    }
+    if !single.is_empty() {
+        groups.push((
+            "contact_angle_time_other.svg".into(),
+            ": the other cases".into(),
+            single,
+        ));
+    }
+    groups
 }
 
 fn write_file(path: &std::path::Path, text: &str) -> Result<(), ValidateError> {

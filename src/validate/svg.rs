@@ -180,8 +180,8 @@ fn log_label(v: f64) -> String {
 
 /// Render a plot as SVG text (an empty plot with a note when no series has a point).
 pub fn render(p: &PlotSpec) -> String {
-    let (w, h) = (760.0, 460.0);
-    let (left, right, top, bottom) = (80.0, 250.0, 40.0, 60.0);
+    let (w, h) = (800.0, 460.0);
+    let (left, right, top, bottom) = (80.0, 290.0, 40.0, 60.0);
     let (pw, ph) = (w - left - right, h - top - bottom);
     let xs: Vec<f64> = p
         .series

@@ -268,6 +268,68 @@ fn side_by_side_states_noise_cost_and_peer_angle_histories() {
     assert!(all.iter().any(|p| p.0 == "time_static-drop.svg"));
 }
 
+#[test]
+fn contact_angle_histories_are_plotted_by_family_when_they_do_not_fit_one_plot() {
+    // Eight sessile cases of ours: two families of three angles and two of one.
+    let ids = [
+        "sessile-30",
+        "sessile-60",
+        "sessile-90",
+        "sessile-force-30",
+        "sessile-force-60",
+        "sessile-force-90",
+        "sessile-xmin-60",
+        "sessile-ceiling-60",
+    ];
+    let case = |id: &str| {
+        let mut sp = spec(id, Unit::Degrees, 2.0);
+        sp.metrics[0].key = "contact_angle".into();
+        let mut r = run(8.0, Some(0.5), "completed", 2.0);
+        r.metrics[0].key = "contact_angle".into();
+        r.angle_history = vec![
+            [Some(0.0), Some(90.0), Some(90.0)],
+            [Some(1.0), Some(61.0), Some(60.0)],
+        ];
+        CaseReport::new(&sp, "meniscus", vec![r])
+    };
+    let r = Report::new(ids.iter().map(|id| case(id)).collect(), true, 1, 1.0);
+    let all = plots(&r);
+    let angle: Vec<&str> = all
+        .iter()
+        .map(|p| p.0.as_str())
+        .filter(|f| f.starts_with("contact_angle_time"))
+        .collect();
+    assert_eq!(
+        angle,
+        [
+            "contact_angle_time_sessile.svg",
+            "contact_angle_time_sessile-force.svg",
+            "contact_angle_time_other.svg"
+        ]
+    );
+    let series = |file: &str| {
+        let (_, _, svg) = all.iter().find(|p| p.0 == file).expect("plot");
+        parse_series(svg)
+    };
+    let force = series("contact_angle_time_sessile-force.svg");
+    assert_eq!(force.len(), 6, "{force:?}");
+    assert!(
+        force[0].0.starts_with("sessile-force-30 R/dx = 8 left"),
+        "{force:?}"
+    );
+    let other = series("contact_angle_time_other.svg");
+    let names: Vec<&str> = other.iter().map(|s| s.0.as_str()).collect();
+    assert_eq!(
+        names,
+        [
+            "sessile-xmin-60 R/dx = 8 left",
+            "sessile-xmin-60 R/dx = 8 right",
+            "sessile-ceiling-60 R/dx = 8 left",
+            "sessile-ceiling-60 R/dx = 8 right"
+        ]
+    );
+}
+
 fn parse_series(svg: &str) -> Vec<(String, usize)> {
     let doc = roxmltree::Document::parse(svg).expect("SVG is XML");
     assert_eq!(doc.root_element().tag_name().name(), "svg");
