@@ -187,7 +187,8 @@ impl Warning {
 }
 
 impl std::fmt::Display for Warning {
-    /// `code (t = first seen s): message`, as `meniscus run` and the reports print it.
+    /// `code (t = first seen s): message`, as `meniscus run` prints it (the reports:
+    /// [`Warning::markdown`]).
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         write!(
             f,

@@ -536,7 +536,7 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
     }
     // Cases whose angle is a metric (under gravity the shape is no circle: its circle-fit angle
     // is not the contact angle), each with its finest run that has a history.
-    let angle_cases: Vec<(&report::CaseReport, &report::RunReport)> = r
+    let angle_cases: Vec<AngleCase> = r
         .cases
         .iter()
         .filter(|c| c.code == "meniscus" && c.metrics.iter().any(|m| m.key == "contact_angle"))
@@ -629,8 +629,8 @@ pub fn plots(r: &Report) -> Vec<(String, String, String)> {
     out
 }
 
-/// The cases of one contact-angle plot, each with its run.
-type AngleCases<'a, T> = Vec<(&'a report::CaseReport, T)>;
+/// A case of a contact-angle plot with the run it plots.
+type AngleCase<'a> = (&'a report::CaseReport, &'a report::RunReport);
 
 /// Most cases on one contact-angle-over-time plot (two lines each: more and its legend
 /// overflows).
@@ -640,9 +640,7 @@ const ANGLE_PLOT_CASES: usize = 6;
 /// ([`ANGLE_PLOT_CASES`]); otherwise one per family (the id without its trailing `-<angle>`:
 /// `sessile-force-60` is of `sessile-force`), the families of a single case together on one
 /// more plot, in the report's order.
-fn angle_plot_groups<'a, T: Copy>(
-    cases: &[(&'a report::CaseReport, T)],
-) -> Vec<(String, String, AngleCases<'a, T>)> {
+fn angle_plot_groups<'a>(cases: &[AngleCase<'a>]) -> Vec<(String, String, Vec<AngleCase<'a>>)> {
     if cases.is_empty() {
         return Vec::new();
     }
@@ -663,7 +661,7 @@ fn angle_plot_groups<'a, T: Copy>(
             _ => id.to_string(),
         }
     };
-    let mut families: Vec<(String, AngleCases<'a, T>)> = Vec::new();
+    let mut families: Vec<(String, Vec<AngleCase<'a>>)> = Vec::new();
     for &(c, run) in cases {
         let f = family(&c.id);
         match families.iter_mut().find(|(name, _)| *name == f) {

@@ -97,6 +97,20 @@ fn run(res: f64, error: Option<f64>, status: &str, target: f64) -> RunReport {
     }
 }
 
+/// A sessile case of `code` with one run at R/dx 8: a contact-angle error (deg) and an angle
+/// history from 90 deg at t = 0 to `angle` on both sides at t = 1.
+fn angle_case(id: &str, code: &str, error: f64, angle: f64) -> CaseReport {
+    let mut sp = spec(id, Unit::Degrees, 2.0);
+    sp.metrics[0].key = "contact_angle".into();
+    let mut r = run(8.0, Some(error), "completed", 2.0);
+    r.metrics[0].key = "contact_angle".into();
+    r.angle_history = vec![
+        [Some(0.0), Some(90.0), Some(90.0)],
+        [Some(1.0), Some(angle), Some(angle)],
+    ];
+    CaseReport::new(&sp, code, vec![r])
+}
+
 fn synthetic_report() -> Report {
     let s = spec("static-drop", Unit::Relative, 0.01);
     let ours = CaseReport::new(
@@ -230,15 +244,7 @@ fn side_by_side_states_noise_cost_and_peer_angle_histories() {
         vec![run(12.5, Some(-0.2), "completed", 0.01)],
     );
     // A peer's sessile case with an angle history.
-    let mut ses_spec = spec("sessile-60", Unit::Degrees, 2.0);
-    ses_spec.metrics[0].key = "contact_angle".into();
-    let mut ses_run = run(8.0, Some(0.7), "completed", 2.0);
-    ses_run.metrics[0].key = "contact_angle".into();
-    ses_run.angle_history = vec![
-        [Some(0.0), Some(90.0), Some(90.0)],
-        [Some(1.0), Some(61.0), Some(61.0)],
-    ];
-    let ses = CaseReport::new(&ses_spec, "gerris", vec![ses_run]);
+    let ses = angle_case("sessile-60", "gerris", 0.7, 61.0);
     r.merge_peers(vec![Report::new(vec![a, b, ses], false, 1, 1.0)]);
     let md = r.to_markdown("");
     assert!(md.contains("+5.00e-3 ± 1.2e-1"), "{md}");
@@ -281,18 +287,8 @@ fn contact_angle_histories_are_plotted_by_family_when_they_do_not_fit_one_plot()
         "sessile-xmin-60",
         "sessile-ceiling-60",
     ];
-    let case = |id: &str| {
-        let mut sp = spec(id, Unit::Degrees, 2.0);
-        sp.metrics[0].key = "contact_angle".into();
-        let mut r = run(8.0, Some(0.5), "completed", 2.0);
-        r.metrics[0].key = "contact_angle".into();
-        r.angle_history = vec![
-            [Some(0.0), Some(90.0), Some(90.0)],
-            [Some(1.0), Some(61.0), Some(60.0)],
-        ];
-        CaseReport::new(&sp, "meniscus", vec![r])
-    };
-    let r = Report::new(ids.iter().map(|id| case(id)).collect(), true, 1, 1.0);
+    let cases = ids.iter().map(|id| angle_case(id, "meniscus", 0.5, 61.0));
+    let r = Report::new(cases.collect(), true, 1, 1.0);
     let all = plots(&r);
     let angle: Vec<&str> = all
         .iter()
