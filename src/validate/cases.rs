@@ -1,7 +1,8 @@
 //! The validation case lists. Targets come from the physics issues (#3 surface tension,
 //! #4 wetting); each metric says which. Resolutions are chosen so that the full list runs in
-//! about 75 minutes on one core of the 2-core reference machine (72 in the report of
-//! 2026-12-22) and the quick list in a few minutes: below R0/dx = 8 (sessile) and W/dx = 16
+//! about 100 minutes on one core of the 2-core reference machine (72 in the report of
+//! 2026-12-22, plus 29 for the container sweep run to rest since session 32) and the quick
+//! list in a few minutes: below R0/dx = 8 (sessile) and W/dx = 16
 //! (container) the contact-angle diagnostics find too few contour points to fit a circle, so
 //! those are the smallest resolutions used.
 
@@ -127,6 +128,7 @@ struct Plan {
     /// read equilibrium figures); `None` leaves those cases out.
     settled_end_times: Option<f64>,
     container: Vec<f64>,
+    container_angles: Vec<f64>,
     container_end_times: f64,
 }
 
@@ -297,11 +299,17 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
         ],
         record_angles: false,
     });
-    for theta in [60.0, 120.0] {
+    for &theta in &plan.container_angles {
+        // The issue's bound is 4 deg at 15 and 165 deg, 2 deg between.
+        let angle_target = if (30.0..=150.0).contains(&theta) {
+            2.0
+        } else {
+            4.0
+        };
         v.push(CaseSpec {
             id: format!("container-{theta}"),
             title: format!(
-                "Container, both side walls at {theta} deg, no gravity, {} reference times: circular meniscus, depth W (1 - sin theta) / (2 cos theta)",
+                "Container, both side walls at {theta} deg, no gravity, {} reference times, the preset's scheme (contact-line force, checked re-initialisation): circular meniscus, depth W (1 - sin theta) / (2 cos theta)",
                 plan.container_end_times
             ),
             preset: "container".into(),
@@ -313,7 +321,16 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             resolutions: plan.container.clone(),
             metrics: vec![
                 metric("meniscus_depth", Unit::BoxWidth, 0.01, "#4: meniscus depth within 0.01 W"),
-                metric("contact_angle", Unit::Degrees, 2.0, "#4: within 2 deg"),
+                metric(
+                    "contact_angle",
+                    Unit::Degrees,
+                    angle_target,
+                    if angle_target > 2.0 {
+                        "#4: within 4 deg at 15 and 165 deg"
+                    } else {
+                        "#4: within 2 deg"
+                    },
+                ),
             ],
             record_angles: false,
         });
@@ -335,7 +352,10 @@ pub fn full_cases() -> Vec<CaseSpec> {
         sessile_end_times: 6.0,
         settled_end_times: Some(20.0),
         container: vec![16.0, 20.0, 24.0],
-        container_end_times: 6.0,
+        container_angles: vec![15.0, 30.0, 60.0, 120.0, 150.0, 165.0],
+        // The preset's own end: the force scheme's meniscus is still relaxing at 6 (120 deg at
+        // W/dx 20: +2.7 deg at 6, +0.8 at 20).
+        container_end_times: 20.0,
     })
 }
 
@@ -354,6 +374,7 @@ pub fn quick_cases() -> Vec<CaseSpec> {
         sessile_end_times: 2.0,
         settled_end_times: None,
         container: vec![16.0, 17.0, 18.0],
+        container_angles: vec![60.0, 120.0],
         container_end_times: 2.0,
     })
 }

@@ -210,8 +210,10 @@ fn sessile_drop_dewets_from_90_to_120() {
 #[test]
 fn container_meniscus_at_60_degrees_settles() {
     // Target: meniscus depth within 0.01 W of W (1 - sin theta) / (2 cos theta). Measured at
-    // W/dx = 20: -0.0041 W, angles +1.25 / +0.50 deg (120 deg: -0.0033 W, +1.07 / +0.32;
-    // 30 deg: -0.0115 W, +2.5 / +1.5).
+    // W/dx = 20 with the preset's scheme (contact-line force, checked re-initialisation, since
+    // session 32): +0.0015 W, angles +0.12 / -0.73 deg (the level-set wall condition, the
+    // preset's before: -0.0041 W, +1.25 / +0.50 deg; 120 deg: -0.0033 W, +1.07 / +0.32; 30 deg:
+    // -0.0115 W, +2.5 / +1.5, and it diverged at 30 and 150 deg when run to 20 reference times).
     use meniscus::engine::run::Status;
     let (s, _, _) = run_scene(&super::support::preset(
         "container",
@@ -222,14 +224,15 @@ fn container_meniscus_at_60_degrees_settles() {
     super::support::assert_errors_within(
         &s,
         &[
-            ("meniscus_depth", 0.005),
-            ("contact_angle_left", 1.5),
-            ("contact_angle_right", 1.5),
+            ("meniscus_depth", 0.003),
+            ("contact_angle_left", 1.0),
+            ("contact_angle_right", 1.0),
         ],
     );
     // By 6 reference times the meniscus is at rest (the worse wall's angle error spreads over
     // less than 0.5 deg in the closing fifth of the run); 0.6 of one into its relaxation from a
-    // flat layer, it is not (measured at W/dx 16: 2.91 .. 4.28 deg), and the run says so.
+    // flat layer, it is not (measured at W/dx 16: 5.97 .. 7.19 deg; 2.91 .. 4.28 with the
+    // level-set wall condition), and the run says so.
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     let (s, _, _) = run_scene(&super::support::preset(
         "container",

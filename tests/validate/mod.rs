@@ -407,6 +407,21 @@ fn case_selection_dates_and_link_prefixes() {
         assert!(c.resolutions.windows(2).all(|w| w[0] < w[1]), "{}", c.id);
         assert!(!c.metrics.is_empty() && c.metrics.iter().all(|m| m.target > 0.0));
     }
+    // The container sweep spans the 15 .. 165 deg, its angle bound 4 deg at the ends and
+    // 2 deg between.
+    let containers = select(all.clone(), &["container".into()]).expect("select");
+    let angle_target = |id: &str| {
+        let c = containers.iter().find(|c| c.id == id).expect(id);
+        c.metrics
+            .iter()
+            .find(|m| m.key == "contact_angle")
+            .expect("angle")
+            .target
+    };
+    assert_eq!(angle_target("container-15"), 4.0);
+    assert_eq!(angle_target("container-30"), 2.0);
+    assert_eq!(angle_target("container-150"), 2.0);
+    assert_eq!(angle_target("container-165"), 4.0);
     let sessile = select(all.clone(), &["sessile".into()]).expect("select");
     assert!(sessile.len() >= 6 && sessile.iter().all(|c| c.id.starts_with("sessile-")));
     assert!(select(all.clone(), &["nope".into()]).is_err());
