@@ -781,12 +781,14 @@ pub fn container_contact(
         }
         match circle {
             Some((c, r)) => {
+                // A circle that does not reach the wall (a near-semicircle meniscus at 15 or
+                // 165 deg a fraction of a spacing off the middle) is read at its point nearest
+                // that wall, where its tangent runs along the wall: the angle there reads 0 or
+                // 180 deg and the contact height is the circle's centre height (both were NaN,
+                // and with them the meniscus depth). The local angle stays NaN there: the
+                // interface runs along the wall and its extrapolation to the wall is ill-posed.
                 let h2 = r * r - (u - c[0]).powi(2);
-                if h2 >= 0.0 {
-                    c[1] + up * h2.sqrt()
-                } else {
-                    f64::NAN
-                }
+                c[1] + up * h2.max(0.0).sqrt()
             }
             None => line.0 + line.1 * u,
         }
@@ -836,7 +838,14 @@ pub fn container_contact(
         };
         (n[0] * nw_u).clamp(-1.0, 1.0).acos().to_degrees()
     };
+    let reaches = |u: f64| match circle {
+        Some((c, r)) => r * r >= (u - c[0]).powi(2),
+        None => true,
+    };
     let local_at = |u: f64, nw_u: f64| -> f64 {
+        if !reaches(u) {
+            return f64::NAN;
+        }
         let mut xc = [0.0; 2];
         xc[axis] = u;
         xc[other] = level(u);

@@ -244,6 +244,53 @@ fn container_meniscus_at_60_degrees_settles() {
 }
 
 #[test]
+fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point() {
+    // A 15 deg meniscus is nearly a semicircle: 0.016 W off the middle (a third of a spacing at
+    // W/dx 20, as measured when run to rest) its circle no longer reaches the near wall. phi
+    // is set to the signed distance to such an arc (radius 0.5 W, centre (0.516 W, 0.93 W),
+    // liquid below it): the far wall's angle is the arc's, acos(0.484 / 0.5) = 14.5 deg, and
+    // the near wall's reads 0 at the circle's centre height (they were NaN, and with them the
+    // meniscus depth); the local angle there stays undefined (the interface runs along the wall).
+    use meniscus::engine::diagnostics::record;
+    use meniscus::engine::simulation::Simulation;
+    let scene = super::support::preset("container", &[("theta", "15"), ("resolution", "20")]);
+    let mut sim = Simulation::new(&scene).expect("scene");
+    let (c, r) = ([0.516, 0.93], 0.5);
+    for i in 0..sim.parts.len() {
+        let x = sim.parts.x[i];
+        let d = ((x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2)).sqrt() - r;
+        let phi = d.min(c[1] - x[1]);
+        sim.parts.phi[i] = phi;
+        if i >= sim.parts.n_wall {
+            sim.parts.phase[i] = u8::from(phi > 0.0);
+        }
+    }
+    let (rec, cv) = record(&mut sim);
+    let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
+    eprintln!(
+        "left {:.3} (local {:.3}) at {:.4}, right {:.3} (local {:.3}) at {:.4}, depth {:?}",
+        g("contact_angle_left"),
+        g("contact_angle_local_left"),
+        g("contact_left"),
+        g("contact_angle_right"),
+        g("contact_angle_local_right"),
+        g("contact_right"),
+        cv.measured.get("meniscus_depth")
+    );
+    let right = (0.484f64 / 0.5).acos().to_degrees();
+    assert!((g("contact_angle_right") - right).abs() < 1.0, "{right}");
+    assert!(g("contact_angle_left") < 1e-6);
+    assert!((g("contact_left") - c[1]).abs() < 0.02);
+    assert!(g("contact_angle_local_left").is_nan());
+    assert!((g("contact_angle_local_right") - right).abs() < 2.0);
+    // Depth: the mean contact height less the arc's level at mid-gap.
+    let mid = c[1] - (r * r - (0.5f64 - c[0]).powi(2)).sqrt();
+    let exact = 0.5 * (c[1] + c[1] - (r * r - (1.0f64 - c[0]).powi(2)).sqrt()) - mid;
+    let depth = cv.measured.get("meniscus_depth").expect("depth");
+    assert!((depth - exact).abs() < 0.005, "{depth} vs {exact}");
+}
+
+#[test]
 fn sessile_caps_at_30_and_150_hold_their_angle() {
     // The wall condition at the extreme angles the CI covers, on caps started at equilibrium
     // (R0/dx = 14, 4 reference times): the drop must stay the cap it is. Measured with the
