@@ -623,9 +623,10 @@ fn presets() -> Vec<Preset> {
                     "jitter": 0.1,
                     // The sessile drop's contact-line force scheme, shifting and stabilised
                     // projection, with the checked re-initialisation: at W/dx 20, 20 reference
-                    // times, 30 .. 150 deg end within 2.4 deg and 0.009 W, where the level-set
-                    // wall condition (the engine's default) diverges at 30 and 150 and, at
-                    // W/dx 40, from the first steps (issue #4 note, session 32).
+                    // times, 30 .. 150 deg end within 2.4 deg (45: -2.33, the others within 1.1)
+                    // and 0.009 W, where the level-set wall condition (the engine's default)
+                    // diverges at 30 and 150 deg, and at W/dx 40 by t = 0.26 (issue #4 note,
+                    // session 32).
                     "scheme": {"contact_line": "force", "shifting": 0.1,
                                "pressure_stabilisation": 0.01, "reinit_check": 0.5},
                     "case": {"type": "container"}

@@ -283,9 +283,10 @@ fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point(
     assert!((g("contact_left") - c[1]).abs() < 0.02);
     assert!(g("contact_angle_local_left").is_nan());
     assert!((g("contact_angle_local_right") - right).abs() < 2.0);
-    // Depth: the mean contact height less the arc's level at mid-gap.
-    let mid = c[1] - (r * r - (0.5f64 - c[0]).powi(2)).sqrt();
-    let exact = 0.5 * (c[1] + c[1] - (r * r - (1.0f64 - c[0]).powi(2)).sqrt()) - mid;
+    // Depth: the mean contact height (the centre's at the near wall, the arc's at the far one)
+    // less the arc's level at mid-gap.
+    let arc = |x: f64| c[1] - (r * r - (x - c[0]).powi(2)).sqrt();
+    let exact = 0.5 * (c[1] + arc(1.0)) - arc(0.5);
     let depth = cv.measured.get("meniscus_depth").expect("depth");
     assert!((depth - exact).abs() < 0.005, "{depth} vs {exact}");
 }
