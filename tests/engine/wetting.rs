@@ -243,6 +243,95 @@ fn container_meniscus_at_60_degrees_settles() {
     assert_eq!(codes, ["not_settled"], "{:?}", s.warnings);
 }
 
+/// phi of a container meniscus: the signed distance to the circle of radius r about c, the
+/// liquid below its lower arc and the centre's height (concave), or inside the circle and
+/// below the centre (convex).
+fn set_container_arc(
+    sim: &mut meniscus::engine::simulation::Simulation,
+    c: [f64; 2],
+    r: f64,
+    convex: bool,
+) {
+    for i in 0..sim.parts.len() {
+        let x = sim.parts.x[i];
+        let d = ((x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2)).sqrt() - r;
+        let phi = if convex {
+            (-d).max(c[1] - x[1])
+        } else {
+            d.min(c[1] - x[1])
+        };
+        sim.parts.phi[i] = phi;
+        if i >= sim.parts.n_wall {
+            sim.parts.phase[i] = u8::from(phi > 0.0);
+        }
+    }
+}
+
+#[test]
+fn contact_angles_and_depth_of_exact_container_arcs() {
+    // The exact meniscus of CASES.md (R = W / (2 |cos theta|), depth W (1 - sin theta) /
+    // (2 cos theta)) set as phi at W/dx 20 before any dynamics: the circle's wall angles, the
+    // local angles and the depth against theta. Measured (deg, deg, W): 15: +1.36 / +1.25,
+    // -0.90 / -0.95, -0.0090; 30: +0.79 / +0.79, -0.52 / -0.47, -0.0046; 60: +0.02 / +0.00,
+    // +0.03, -0.00004; 120: -0.05 / -0.06, -0.03, +0.0002; 150: +0.01 / -0.04, +0.56 / +0.51,
+    // +0.0001; 165: -0.38 / -0.47, +0.99 / +0.94, +0.0029. The concave 15 and 30 deg arcs read
+    // their circle 0.1 spacing too large, so part of the container-15 and -30 validation
+    // figures is the measurement's (issue #4 note, session 32).
+    use meniscus::engine::diagnostics::record;
+    use meniscus::engine::simulation::Simulation;
+    // (theta, wall angles, local angles, depth) bounds.
+    for (theta_deg, tol_angle, tol_local, tol_depth) in [
+        (15.0f64, 1.5, 1.2, 0.01),
+        (30.0, 1.0, 0.7, 0.005),
+        (60.0, 0.1, 0.1, 5e-4),
+        (120.0, 0.1, 0.1, 5e-4),
+        (150.0, 0.1, 0.7, 5e-4),
+        (165.0, 0.6, 1.2, 0.0035),
+    ] {
+        let scene = super::support::preset(
+            "container",
+            &[("theta", &theta_deg.to_string()), ("resolution", "20")],
+        );
+        let mut sim = Simulation::new(&scene).expect("scene");
+        let theta = theta_deg.to_radians();
+        let r = 0.5 / theta.cos().abs();
+        let depth = (1.0 - theta.sin()) / (2.0 * theta.cos());
+        // The contact line at 0.8 W (concave, the centre above it) or 0.4 W (convex, below).
+        let convex = theta_deg > 90.0;
+        let c = if convex {
+            [0.5, 0.4 - (r * r - 0.25).sqrt()]
+        } else {
+            [0.5, 0.8 + (r * r - 0.25).sqrt()]
+        };
+        set_container_arc(&mut sim, c, r, convex);
+        let (rec, cv) = record(&mut sim);
+        let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
+        let d = cv.measured.get("meniscus_depth").expect("depth");
+        eprintln!(
+            "container arc {theta_deg}: left {:.3} right {:.3} local {:.3} / {:.3} depth {d:.5} ({depth:.5})",
+            g("contact_angle_left"),
+            g("contact_angle_right"),
+            g("contact_angle_local_left"),
+            g("contact_angle_local_right"),
+        );
+        for k in ["contact_angle_left", "contact_angle_right"] {
+            assert!(
+                (g(k) - theta_deg).abs() < tol_angle,
+                "{theta_deg}: {k} {}",
+                g(k)
+            );
+        }
+        for k in ["contact_angle_local_left", "contact_angle_local_right"] {
+            assert!(
+                (g(k) - theta_deg).abs() < tol_local,
+                "{theta_deg}: {k} {}",
+                g(k)
+            );
+        }
+        assert!((d - depth).abs() < tol_depth, "{theta_deg}: {d} vs {depth}");
+    }
+}
+
 #[test]
 fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point() {
     // A 15 deg meniscus is nearly a semicircle: 0.016 W off the middle (a third of a spacing at
@@ -256,15 +345,7 @@ fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point(
     let scene = super::support::preset("container", &[("theta", "15"), ("resolution", "20")]);
     let mut sim = Simulation::new(&scene).expect("scene");
     let (c, r) = ([0.516, 0.93], 0.5);
-    for i in 0..sim.parts.len() {
-        let x = sim.parts.x[i];
-        let d = ((x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2)).sqrt() - r;
-        let phi = d.min(c[1] - x[1]);
-        sim.parts.phi[i] = phi;
-        if i >= sim.parts.n_wall {
-            sim.parts.phase[i] = u8::from(phi > 0.0);
-        }
-    }
+    set_container_arc(&mut sim, c, r, false);
     let (rec, cv) = record(&mut sim);
     let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
     eprintln!(
