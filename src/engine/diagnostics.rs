@@ -783,10 +783,10 @@ pub fn container_contact(
             Some((c, r)) => {
                 // A circle that does not reach the wall (a near-semicircle meniscus at 15 or
                 // 165 deg a fraction of a spacing off the middle) is read at its point nearest
-                // that wall, where its tangent runs along the wall: the angle there reads 0 or
-                // 180 deg and the contact height is the circle's centre height (both were NaN,
-                // and with them the meniscus depth). The local angle stays NaN there: the
-                // interface runs along the wall and its extrapolation to the wall is ill-posed.
+                // that wall, where its tangent runs along the wall: the contact height is the
+                // circle's centre height (it was NaN, and with it the meniscus depth; the angle
+                // there read 0 or 180 deg already, clamped). The local angle stays NaN there:
+                // the interface runs along the wall and its extrapolation to it is ill-posed.
                 let h2 = r * r - (u - c[0]).powi(2);
                 c[1] + up * h2.max(0.0).sqrt()
             }

@@ -301,10 +301,10 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
     });
     for &theta in &plan.container_angles {
         // The bound is 4 deg at 15 and 165 deg, 2 deg between.
-        let angle_target = if (30.0..=150.0).contains(&theta) {
-            2.0
+        let (angle_target, angle_source) = if (30.0..=150.0).contains(&theta) {
+            (2.0, "#4: within 2 deg")
         } else {
-            4.0
+            (4.0, "#4: within 4 deg at 15 and 165 deg")
         };
         v.push(CaseSpec {
             id: format!("container-{theta}"),
@@ -321,16 +321,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             resolutions: plan.container.clone(),
             metrics: vec![
                 metric("meniscus_depth", Unit::BoxWidth, 0.01, "#4: meniscus depth within 0.01 W"),
-                metric(
-                    "contact_angle",
-                    Unit::Degrees,
-                    angle_target,
-                    if angle_target > 2.0 {
-                        "#4: within 4 deg at 15 and 165 deg"
-                    } else {
-                        "#4: within 2 deg"
-                    },
-                ),
+                metric("contact_angle", Unit::Degrees, angle_target, angle_source),
             ],
             record_angles: false,
         });

@@ -338,7 +338,7 @@ fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point(
     // W/dx 20, as measured when run to rest) its circle no longer reaches the near wall. phi
     // is set to the signed distance to such an arc (radius 0.5 W, centre (0.516 W, 0.93 W),
     // liquid below it): the far wall's angle is the arc's, acos(0.484 / 0.5) = 14.5 deg, and
-    // the near wall's reads 0 at the circle's centre height (they were NaN, and with them the
+    // the near wall's reads 0 at the circle's centre height (the height was NaN, and with it the
     // meniscus depth); the local angle there stays undefined (the interface runs along the wall).
     use meniscus::engine::diagnostics::record;
     use meniscus::engine::simulation::Simulation;
