@@ -791,7 +791,13 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
         );
     }
     let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
-    let measured = 0.5 * (get("contact_left") + get("contact_right")) - get("height");
+    // Contact height minus centre height, the contact heights where the interface itself meets
+    // the walls (those of the fitted curve when that is not measurable).
+    let (cl, cr) = match (get("contact_local_left"), get("contact_local_right")) {
+        (l, r) if l.is_finite() && r.is_finite() => (l, r),
+        _ => (get("contact_left"), get("contact_right")),
+    };
+    let measured = 0.5 * (cl + cr) - get("height");
     cv.measured.push("meniscus_depth", measured);
     cv.analytic.push("contact_angle", theta_deg);
     cv.analytic.push("meniscus_depth", depth);
@@ -805,6 +811,17 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     );
     cv.errors.push("contact_angle_left", el);
     cv.errors.push("contact_angle_right", er);
+    // The angle of the cap of chord W through the middle and the interface's own wall points,
+    // tan((90 deg - theta) / 2) = 2 d / W (the container's height-width angle): without gravity
+    // the meniscus is that cap, and it reads the exact arcs at 15 .. 165 deg within 0.5 deg
+    // where the one circle reads 15 deg 1.4 deg high (test
+    // contact_angles_and_depth_of_exact_container_arcs).
+    if scene.gravity_vector().is_none() {
+        cv.errors.push(
+            "contact_angle_depth",
+            get("contact_angle_height_width") - theta_deg,
+        );
+    }
     cv.errors.push("meniscus_depth", (measured - depth) / w);
     record_angle_error(sim, el.abs().max(er.abs()));
     cv

@@ -352,6 +352,8 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         r.push("contact_angle_local_right", c.angle_local_right);
         r.push("contact_left", c.contact_left);
         r.push("contact_right", c.contact_right);
+        r.push("contact_local_left", c.contact_local[0]);
+        r.push("contact_local_right", c.contact_local[1]);
         r.push("base_width", c.base_width);
         r.push("base_width_local", c.base_width_local);
         r.push("height", c.height);
@@ -519,28 +521,131 @@ pub fn fit_line(pts: &[[f64; 2]]) -> Option<(f64, f64)> {
     Some((ym - b * xm, b))
 }
 
-/// Algebraic (Kasa) circle fit: minimises sum (x^2 + y^2 + D x + E y + F)^2; returns
-/// (centre, radius) or None when the points are too few or collinear.
+/// Geometric circle fit: the centre c and radius R minimising the orthogonal distances
+///     sum_i (|p_i - c| - R)^2,
+/// by Levenberg-Marquardt from Taubin's algebraic fit. Returns (centre, radius), or None when
+/// the points are too few or collinear.
+///
+/// Why not the simpler Kasa fit (min sum (|p|^2 + D x + E y + F)^2, used until session 33): on
+/// a short arc it is biased towards small circles by the points' scatter. The container's
+/// meniscus is fitted on its middle 40 % at W/dx 20 (2 h from each wall), a 45 deg arc at
+/// theta = 15; with the points scattered by up to 0.1 spacings Kasa reads R 5.4 % small, this
+/// fit 0.3 % (test `circle_fit_of_short_scattered_arcs`).
 pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
+    let (c0, r0) = fit_circle_taubin(pts)?;
+    Some(refine_circle(pts, c0, r0).unwrap_or((c0, r0)))
+}
+
+/// Taubin's algebraic circle fit (G. Taubin, IEEE PAMI 13, 1991), solved by Newton's method on
+/// its characteristic cubic (N. Chernov, "Circular and linear regression", 2010, section 5.9):
+/// the gradient-weighted algebraic distance, nearly free of the Kasa fit's small-circle bias.
+fn fit_circle_taubin(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
     if pts.len() < 3 {
         return None;
     }
-    // Centre the data for conditioning.
+    let m = pts.len() as f64;
     let c = mean_point(pts);
-    let mut a = nalgebra::Matrix3::<f64>::zeros();
-    let mut b = nalgebra::Vector3::<f64>::zeros();
+    // Second and third moments of the centred data, z = x^2 + y^2.
+    let (mut mxx, mut myy, mut mxy, mut mxz, mut myz, mut mzz) = (0.0, 0.0, 0.0, 0.0, 0.0, 0.0);
     for p in pts {
         let (x, y) = (p[0] - c[0], p[1] - c[1]);
-        let row = nalgebra::Vector3::new(x, y, 1.0);
-        a += row * row.transpose();
-        b -= row * (x * x + y * y);
+        let z = x * x + y * y;
+        mxx += x * x;
+        myy += y * y;
+        mxy += x * y;
+        mxz += x * z;
+        myz += y * z;
+        mzz += z * z;
     }
-    let s = a.lu().solve(&b)?;
-    let (d, e, f) = (s[0], s[1], s[2]);
-    let xc = -0.5 * d;
-    let yc = -0.5 * e;
-    let r2 = xc * xc + yc * yc - f;
-    (r2 > 0.0 && r2.is_finite()).then(|| ([xc + c[0], yc + c[1]], r2.sqrt()))
+    let (mxx, myy, mxy, mxz, myz, mzz) = (mxx / m, myy / m, mxy / m, mxz / m, myz / m, mzz / m);
+    let mz = mxx + myy;
+    let cov_xy = mxx * myy - mxy * mxy;
+    let var_z = mzz - mz * mz;
+    // The characteristic polynomial P(eta) = a0 + a1 eta + a2 eta^2 + a3 eta^3; its smallest
+    // non-negative root, reached by Newton from eta = 0 (P is convex and decreasing there).
+    let a3 = 4.0 * mz;
+    let a2 = -3.0 * mz * mz - mzz;
+    let a1 = var_z * mz + 4.0 * cov_xy * mz - mxz * mxz - myz * myz;
+    let a0 = mxz * (mxz * myy - myz * mxy) + myz * (myz * mxx - mxz * mxy) - var_z * cov_xy;
+    let (mut eta, mut p) = (0.0f64, a0);
+    for _ in 0..100 {
+        let dp = a1 + eta * (2.0 * a2 + 3.0 * a3 * eta);
+        let next = eta - p / dp;
+        if !next.is_finite() || next == eta {
+            break;
+        }
+        let pn = a0 + next * (a1 + next * (a2 + next * a3));
+        if pn.abs() >= p.abs() {
+            break;
+        }
+        eta = next;
+        p = pn;
+    }
+    let det = eta * eta - eta * mz + cov_xy;
+    if det == 0.0 || !det.is_finite() {
+        return None;
+    }
+    let xc = (mxz * (myy - eta) - myz * mxy) / (2.0 * det);
+    let yc = (myz * (mxx - eta) - mxz * mxy) / (2.0 * det);
+    let r2 = xc * xc + yc * yc + mz;
+    (r2 > 0.0 && r2.is_finite() && xc.is_finite() && yc.is_finite())
+        .then(|| ([xc + c[0], yc + c[1]], r2.sqrt()))
+}
+
+/// Levenberg-Marquardt on the orthogonal residuals d_i = |p_i - c| - R from (c0, r0); None when
+/// it does not lower the sum of d_i^2 or leaves finite values.
+fn refine_circle(pts: &[[f64; 2]], c0: [f64; 2], r0: f64) -> Option<([f64; 2], f64)> {
+    let cost = |c: [f64; 2], r: f64| -> f64 {
+        pts.iter()
+            .map(|p| ((p[0] - c[0]).hypot(p[1] - c[1]) - r).powi(2))
+            .sum()
+    };
+    let (mut c, mut r) = (c0, r0);
+    let mut f = cost(c, r);
+    let f0 = f;
+    let mut lambda = 1e-3;
+    for _ in 0..100 {
+        // J^T J and J^T d, with the Jacobian row (-(x - a) / |p - c|, -(y - b) / |p - c|, -1).
+        let mut jtj = nalgebra::Matrix3::<f64>::zeros();
+        let mut jtd = nalgebra::Vector3::<f64>::zeros();
+        for p in pts {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            let dist = dx.hypot(dy);
+            if dist == 0.0 {
+                continue;
+            }
+            let row = nalgebra::Vector3::new(-dx / dist, -dy / dist, -1.0);
+            jtj += row * row.transpose();
+            jtd += row * (dist - r);
+        }
+        let mut improved = false;
+        while lambda < 1e12 {
+            let mut a = jtj;
+            for k in 0..3 {
+                a[(k, k)] *= 1.0 + lambda;
+            }
+            let Some(step) = a.lu().solve(&(-jtd)) else {
+                lambda *= 10.0;
+                continue;
+            };
+            let (cn, rn) = ([c[0] + step[0], c[1] + step[1]], r + step[2]);
+            let fn_ = cost(cn, rn);
+            if fn_.is_finite() && rn > 0.0 && fn_ <= f {
+                let small = step.norm() <= 1e-12 * r;
+                c = cn;
+                r = rn;
+                f = fn_;
+                lambda = (lambda * 0.1).max(1e-12);
+                improved = !small;
+                break;
+            }
+            lambda *= 10.0;
+        }
+        if !improved {
+            break;
+        }
+    }
+    (f <= f0 && r.is_finite() && c[0].is_finite() && c[1].is_finite()).then_some((c, r))
 }
 
 /// Contact-angle diagnostics of the liquid on one wall (METHOD.md 8), in wall coordinates: `t`
@@ -719,13 +824,123 @@ fn wall_foot(pts: &[[f64; 2]]) -> f64 {
     }
 }
 
+/// t where the interface through points (t, s) next to a wall (s the distance from it, t along
+/// it) meets the wall s = 0: the points' least-squares quadratic b = c0 + c1 a + c2 a^2 in the
+/// frame of their principal axes (a along the major one), so an interface at any angle to the
+/// wall is a graph, continued to the wall at the root nearest the point closest to it (the
+/// line c2 = 0 when the parabola misses the wall or with fewer than 6 points). With 6 points or
+/// more a circle through them is tried first. NaN with fewer than 2 points.
+fn wall_crossing(pts: &[[f64; 2]]) -> f64 {
+    if pts.len() < 2 {
+        return f64::NAN;
+    }
+    let m = mean_point(pts);
+    let (mut stt, mut sts, mut sss) = (0.0, 0.0, 0.0);
+    for p in pts {
+        let (t, s) = (p[0] - m[0], p[1] - m[1]);
+        stt += t * t;
+        sts += t * s;
+        sss += s * s;
+    }
+    // Major axis e1 = (cos phi, sin phi) of the scatter matrix; e2 normal to it.
+    let phi = 0.5 * (2.0 * sts).atan2(stt - sss);
+    let e1 = [phi.cos(), phi.sin()];
+    let e2 = [-e1[1], e1[0]];
+    let ab: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|p| {
+            let d = [p[0] - m[0], p[1] - m[1]];
+            [d[0] * e1[0] + d[1] * e1[1], d[0] * e2[0] + d[1] * e2[1]]
+        })
+        .collect();
+    let fit = |k: usize| -> Option<[f64; 3]> {
+        let mut a = nalgebra::Matrix3::<f64>::identity();
+        let mut r = nalgebra::Vector3::<f64>::zeros();
+        for i in 0..k {
+            a[(i, i)] = 0.0;
+        }
+        for q in &ab {
+            let v = [1.0, q[0], q[0] * q[0]];
+            for i in 0..k {
+                r[i] += v[i] * q[1];
+                for j in 0..k {
+                    a[(i, j)] += v[i] * v[j];
+                }
+            }
+        }
+        let c = a.lu().solve(&r)?;
+        c.iter().all(|v| v.is_finite()).then(|| [c[0], c[1], c[2]])
+    };
+    // The a of the point nearest the wall: the root wanted is the one next to it.
+    let a_near = pts
+        .iter()
+        .zip(&ab)
+        .min_by(|x, y| x.0[1].total_cmp(&y.0[1]))
+        .map_or(0.0, |(_, q)| q[0]);
+    // s(a) = m_s + a e1_s + b(a) e2_s = 0, a quadratic in a.
+    let meet = |c: [f64; 3]| -> Option<f64> {
+        let (q2, q1, q0) = (c[2] * e2[1], e1[1] + c[1] * e2[1], m[1] + c[0] * e2[1]);
+        let roots: Vec<f64> = if q2.abs() <= 1e-12 * (q1.abs() + q0.abs()) {
+            (q1 != 0.0).then(|| -q0 / q1).into_iter().collect()
+        } else {
+            let disc = q1 * q1 - 4.0 * q2 * q0;
+            if disc < 0.0 {
+                return None;
+            }
+            let sq = disc.sqrt();
+            vec![(-q1 + sq) / (2.0 * q2), (-q1 - sq) / (2.0 * q2)]
+        };
+        let a = roots
+            .into_iter()
+            .filter(|a| a.is_finite())
+            .min_by(|x, y| (x - a_near).abs().total_cmp(&(y - a_near).abs()))?;
+        let b = c[0] + a * (c[1] + a * c[2]);
+        Some(m[0] + a * e1[0] + b * e2[0])
+    };
+    // A circle through the points first: next to the wall a meniscus is an arc that turns by
+    // tens of degrees within 2 h (15 deg at W/dx 20: from 15 to 55 deg off the wall), more than
+    // a parabola follows (it read the exact arc's contact 0.23 spacings low).
+    let t_near = pts
+        .iter()
+        .min_by(|x, y| x[1].total_cmp(&y[1]))
+        .map_or(m[0], |p| p[0]);
+    let span = (stt + sss).sqrt();
+    let circle = (pts.len() >= 6)
+        .then(|| fit_circle(pts))
+        .flatten()
+        .filter(|(_, r)| *r < 1e3 * span)
+        .map(|(c, r)| {
+            // A circle that turns along the wall before it (a near-semicircle meniscus at 15 or
+            // 165 deg) meets it at its nearest point, as `container_contact` reads its arc.
+            let h = (r * r - c[1] * c[1]).max(0.0).sqrt();
+            let (t1, t2) = (c[0] - h, c[0] + h);
+            if (t1 - t_near).abs() <= (t2 - t_near).abs() {
+                t1
+            } else {
+                t2
+            }
+        });
+    let quadratic = || {
+        if pts.len() >= 6 {
+            fit(3).and_then(meet)
+        } else {
+            None
+        }
+    };
+    circle
+        .or_else(quadratic)
+        .or_else(|| fit(2).and_then(meet))
+        .unwrap_or(f64::NAN)
+}
+
 /// The meniscus between the two walls normal to `axis` (0: walls x_min and x_max; 1: y_min and
 /// y_max) from a circle fit of the interface points more than `skip` from both walls (a quartic
 /// in the gap coordinate under gravity, where the meniscus is not an arc; a line when it is
 /// flat) (CASES.md, container). In the returned contact: `angle_left`/`angle_right` at the
 /// min/max wall (degrees, inside the liquid), `contact_left`/`contact_right` the contact heights
-/// (the fitted curve at each wall), `base_width` the gap, `height` the level at mid-gap,
-/// `angle_height_width` NaN.
+/// (the fitted curve at each wall), `contact_local` where the interface itself meets each wall,
+/// `base_width` the gap, `height` the level at mid-gap, `angle_height_width` the angle of the
+/// cap of chord W through the middle and the mean of `contact_local` (NaN under gravity).
 pub fn container_contact(
     sim: &Simulation,
     pts: &[[f64; 2]],
@@ -842,6 +1057,33 @@ pub fn container_contact(
         Some((c, r)) => r * r >= (u - c[0]).powi(2),
         None => true,
     };
+    // The contact heights where the interface itself meets each wall: its crossings within
+    // 2 h of the wall, fitted by a quadratic along their principal direction and continued to
+    // the wall (`wall_crossing`; at 15 deg the interface there runs nearly along the wall, so
+    // it is no graph over the distance from it). The circle's own wall points extrapolate the
+    // middle 40 % of the gap (2 h from each wall at W/dx 20), which at 15 deg is a 45 deg arc
+    // whose sagitta is 0.8 spacings: residuals of 0.005 spacings moved them by 0.2 spacings on
+    // the exact arc (-0.009 W of depth; issue #4 note, session 33).
+    let near = 2.0 * sim.h;
+    let foot = |wall: f64, dir: f64| -> f64 {
+        let pn: Vec<[f64; 2]> = pts
+            .iter()
+            .map(|p| [p[other], dir * (p[axis] - wall)])
+            .filter(|q| q[1] >= 0.0 && q[1] <= near)
+            .collect();
+        wall_crossing(&pn)
+    };
+    let contact_local = [foot(lo, 1.0), foot(hi, -1.0)];
+    // The meniscus as a cap of chord W and sagitta d between the interface's own wall points
+    // and its middle: tan((90 deg - theta) / 2) = 2 d / W, with d positive when the contact
+    // points lie on the far side of the middle from the liquid (a wetting meniscus).
+    let sagitta = -liquid_up * (0.5 * (contact_local[0] + contact_local[1]) - lm);
+    // Under gravity the meniscus is no cap: not measured.
+    let angle_depth = if quartic.is_some() {
+        f64::NAN
+    } else {
+        90.0 - (2.0 * (2.0 * sagitta / (hi - lo)).atan()).to_degrees()
+    };
     let local_at = |u: f64, nw_u: f64| -> f64 {
         if !reaches(u) {
             return f64::NAN;
@@ -858,14 +1100,14 @@ pub fn container_contact(
     Some(WallContact {
         angle_left: angle_at(lo, -1.0),
         angle_right: angle_at(hi, 1.0),
-        angle_height_width: f64::NAN,
+        angle_height_width: angle_depth,
         angle_local_left: local_at(lo, -1.0),
         angle_local_right: local_at(hi, 1.0),
         contact_left: level(lo),
         contact_right: level(hi),
         base_width: hi - lo,
         base_width_local: f64::NAN,
-        contact_local: [f64::NAN; 2],
+        contact_local,
         height: lm,
     })
 }

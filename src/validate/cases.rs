@@ -322,6 +322,12 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             metrics: vec![
                 metric("meniscus_depth", Unit::BoxWidth, 0.01, "#4: meniscus depth within 0.01 W"),
                 metric("contact_angle", Unit::Degrees, angle_target, angle_source),
+                metric(
+                    "contact_angle_depth",
+                    Unit::Degrees,
+                    angle_target,
+                    "the same bound on the angle of the cap of chord W and the meniscus depth",
+                ),
             ],
             record_angles: false,
         });

@@ -98,6 +98,67 @@ fn contact_angles_of_exact_caps() {
     }
 }
 
+/// Deterministic scatter in [-1, 1) (SplitMix64), for the synthetic arcs below.
+fn scatter(state: &mut u64) -> f64 {
+    *state = state.wrapping_add(0x9E37_79B9_7F4A_7C15);
+    let mut z = *state;
+    z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
+    z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
+    z ^= z >> 31;
+    2.0 * (z >> 11) as f64 / (1u64 << 53) as f64 - 1.0
+}
+
+#[test]
+fn circle_fit_of_short_scattered_arcs() {
+    // The container meniscus at W/dx 20 is fitted on its middle 40 % (2 h from each wall): at
+    // theta = 15 deg a 45 deg arc of R = 0.518 W whose sagitta is 0.8 spacings. Arcs of 45 and
+    // 25 deg, 80 points scattered by up to 0.1 spacings (uniform) in both coordinates, 20
+    // seeds: the geometric fit must return R unbiased. Measured: mean R -0.34 % / -0.46 %; the
+    // algebraic (Kasa) fit used before session 33, computed below on the same points, -5.4 % /
+    // -36 % (the biased fit fails the bound).
+    use meniscus::engine::diagnostics::fit_circle;
+    let kasa = |pts: &[[f64; 2]]| -> f64 {
+        let m = pts.len() as f64;
+        let (mx, my) = pts
+            .iter()
+            .fold((0.0, 0.0), |a, p| (a.0 + p[0] / m, a.1 + p[1] / m));
+        let mut a = nalgebra::Matrix3::<f64>::zeros();
+        let mut b = nalgebra::Vector3::<f64>::zeros();
+        for p in pts {
+            let (x, y) = (p[0] - mx, p[1] - my);
+            let row = nalgebra::Vector3::new(x, y, 1.0);
+            a += row * row.transpose();
+            b -= row * (x * x + y * y);
+        }
+        let s = a.lu().solve(&b).expect("kasa");
+        (0.25 * (s[0] * s[0] + s[1] * s[1]) - s[2]).sqrt()
+    };
+    let (r, dx) = (0.518f64, 0.05);
+    for (arc_deg, tol, kasa_below) in [(45.0f64, 0.005, -0.04), (25.0, 0.007, -0.3)] {
+        let (mut geometric, mut algebraic) = (0.0, 0.0);
+        let seeds = 20;
+        for seed in 0..seeds {
+            let mut st = seed as u64 + 1;
+            let half = 0.5 * arc_deg.to_radians();
+            let pts: Vec<[f64; 2]> = (0..80)
+                .map(|k| {
+                    let a = -half + 2.0 * half * k as f64 / 79.0;
+                    [
+                        0.5 + r * a.sin() + 0.1 * dx * scatter(&mut st),
+                        1.0 - r * a.cos() + 0.1 * dx * scatter(&mut st),
+                    ]
+                })
+                .collect();
+            let (_, rf) = fit_circle(&pts).expect("fit");
+            geometric += (rf / r - 1.0) / seeds as f64;
+            algebraic += (kasa(&pts) / r - 1.0) / seeds as f64;
+        }
+        eprintln!("arc {arc_deg} deg: R {geometric:+.4} (Kasa {algebraic:+.4})");
+        assert!(geometric.abs() < tol, "{arc_deg}: R bias {geometric}");
+        assert!(algebraic < kasa_below, "{arc_deg}: Kasa {algebraic}");
+    }
+}
+
 /// A sessile drop from a half-disc (R0 / dx = 10, no gravity, equal densities, Oh = 0.2) run
 /// for 6 reference times, plus `sets`; returns (summary errors by name, final record).
 fn sessile(theta: &str, sets: &[(&str, &str)]) -> meniscus::engine::run::Summary {
@@ -211,7 +272,8 @@ fn sessile_drop_dewets_from_90_to_120() {
 fn container_meniscus_at_60_degrees_settles() {
     // Target: meniscus depth within 0.01 W of W (1 - sin theta) / (2 cos theta). Measured at
     // W/dx = 20 with the preset's scheme (contact-line force, checked re-initialisation, since
-    // session 32): +0.0015 W, angles +0.12 / -0.73 deg (the level-set wall condition, the
+    // session 32): +0.0008 W (+0.0015 through the circle's wall points, before session 33),
+    // angles +0.12 / -0.73 deg, the depth's cap angle -0.18 deg (the level-set wall condition, the
     // preset's before: -0.0041 W, +1.25 / +0.50 deg; 120 deg: -0.0033 W, +1.07 / +0.32; 30 deg:
     // -0.0115 W, +2.5 / +1.5, and it diverged at 30 and 150 deg when run to 20 reference times).
     use meniscus::engine::run::Status;
@@ -224,9 +286,10 @@ fn container_meniscus_at_60_degrees_settles() {
     super::support::assert_errors_within(
         &s,
         &[
-            ("meniscus_depth", 0.003),
+            ("meniscus_depth", 0.002),
             ("contact_angle_left", 1.0),
             ("contact_angle_right", 1.0),
+            ("contact_angle_depth", 0.3),
         ],
     );
     // By 6 reference times the meniscus is at rest (the worse wall's angle error spreads over
@@ -271,22 +334,25 @@ fn set_container_arc(
 fn contact_angles_and_depth_of_exact_container_arcs() {
     // The exact meniscus of CASES.md (R = W / (2 |cos theta|), depth W (1 - sin theta) /
     // (2 cos theta)) set as phi at W/dx 20 before any dynamics: the circle's wall angles, the
-    // local angles and the depth against theta. Measured (deg, deg, W): 15: +1.36 / +1.25,
-    // -0.90 / -0.95, -0.0090; 30: +0.79 / +0.79, -0.52 / -0.47, -0.0046; 60: +0.02 / +0.00,
-    // +0.03, -0.00004; 120: -0.05 / -0.06, -0.03, +0.0002; 150: +0.01 / -0.04, +0.56 / +0.51,
-    // +0.0001; 165: -0.38 / -0.47, +0.99 / +0.94, +0.0029. The concave 15 and 30 deg arcs read
-    // their circle 0.1 spacing too large, so part of the container-15 and -30 validation
-    // figures is the measurement's (issue #4 note, session 32).
+    // local angles, the depth (from the interface's own wall points since session 33) and the
+    // angle of the cap of chord W and that depth, against theta. Measured (circle deg, local
+    // deg, depth W, depth angle deg): 15: +1.41 / +1.30, -0.89 / -0.95, +0.0029, -0.42; 30:
+    // +0.81 / +0.81, -0.52 / -0.47, +0.0003, -0.05; 60: +0.04 / +0.02, +0.03, -0.0003, +0.05;
+    // 120: -0.06 / -0.08, -0.03, +0.0003, -0.07; 150: -0.05 / -0.09, +0.56 / +0.51, -0.0001,
+    // +0.03; 165: -0.46 / -0.55, +0.98 / +0.93, -0.0034, +0.48. The one circle, fitted to the
+    // middle 40 % of the gap, reads the concave 15 and 30 deg arcs 0.07 spacings too large
+    // (residuals of 0.005 spacings on a 45 deg arc of sagitta 0.8 spacings); the depth through
+    // the circle's wall points read -0.0090 W at 15 deg, -0.0046 at 30 (session 32).
     use meniscus::engine::diagnostics::record;
     use meniscus::engine::simulation::Simulation;
-    // (theta, wall angles, local angles, depth) bounds.
-    for (theta_deg, tol_angle, tol_local, tol_depth) in [
-        (15.0f64, 1.5, 1.2, 0.01),
-        (30.0, 1.0, 0.7, 0.005),
-        (60.0, 0.1, 0.1, 5e-4),
-        (120.0, 0.1, 0.1, 5e-4),
-        (150.0, 0.1, 0.7, 5e-4),
-        (165.0, 0.6, 1.2, 0.0035),
+    // (theta, wall angles, local angles, depth, depth angle) bounds.
+    for (theta_deg, tol_angle, tol_local, tol_depth, tol_cap) in [
+        (15.0f64, 1.5, 1.2, 0.004, 0.6),
+        (30.0, 1.0, 0.7, 0.001, 0.1),
+        (60.0, 0.1, 0.1, 5e-4, 0.1),
+        (120.0, 0.1, 0.1, 5e-4, 0.1),
+        (150.0, 0.1, 0.7, 5e-4, 0.1),
+        (165.0, 0.6, 1.2, 0.0035, 0.6),
     ] {
         let scene = super::support::preset(
             "container",
@@ -314,6 +380,14 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
             g("contact_angle_local_left"),
             g("contact_angle_local_right"),
         );
+        let cap = g("contact_angle_height_width");
+        eprintln!(
+            "  contact heights {:.5} / {:.5} (circle {:.5} / {:.5}), depth angle {cap:.3}",
+            g("contact_local_left"),
+            g("contact_local_right"),
+            g("contact_left"),
+            g("contact_right"),
+        );
         for k in ["contact_angle_left", "contact_angle_right"] {
             assert!(
                 (g(k) - theta_deg).abs() < tol_angle,
@@ -329,6 +403,10 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
             );
         }
         assert!((d - depth).abs() < tol_depth, "{theta_deg}: {d} vs {depth}");
+        assert!(
+            (cap - theta_deg).abs() < tol_cap,
+            "{theta_deg}: depth angle {cap}"
+        );
     }
 }
 
@@ -365,7 +443,10 @@ fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point(
     assert!(g("contact_angle_local_left").is_nan());
     assert!((g("contact_angle_local_right") - right).abs() < 2.0);
     // Depth: the mean contact height (the centre's at the near wall, the arc's at the far one)
-    // less the arc's level at mid-gap.
+    // less the arc's level at mid-gap. Since session 33 the contact heights are the
+    // interface's own (a circle through its crossings within 2 h of each wall, read at its
+    // point nearest the wall when it misses it, as the one arc is): measured +0.0024 W (the
+    // one arc's wall points: within 0.005).
     let arc = |x: f64| c[1] - (r * r - (x - c[0]).powi(2)).sqrt();
     let exact = 0.5 * (c[1] + arc(1.0)) - arc(0.5);
     let depth = cv.measured.get("meniscus_depth").expect("depth");
