@@ -521,17 +521,45 @@ pub fn fit_line(pts: &[[f64; 2]]) -> Option<(f64, f64)> {
     Some((ym - b * xm, b))
 }
 
+/// Algebraic (Kasa) circle fit: minimises sum (x^2 + y^2 + D x + E y + F)^2; returns
+/// (centre, radius) or None when the points are too few or collinear. The halves of a sessile
+/// drop are read with it. On a short scattered arc it is biased towards small circles (test
+/// `circle_fit_of_short_scattered_arcs`), but the geometric fit was measured to move the
+/// readings of thin 30 deg caps at R0/dx 10 (halves of 10-15 deg of arc) by up to 2.3 deg
+/// (the extended scheme's seeds 0 and 2: under 2 -> 3.7 deg, test
+/// `extended_contact_line_spreads_to_30_degrees_over_seeds`) with no exact answer to say which is
+/// right, so the sessile readings keep it (issue #4 note, session 33).
+pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
+    if pts.len() < 3 {
+        return None;
+    }
+    // Centre the data for conditioning.
+    let c = mean_point(pts);
+    let mut a = nalgebra::Matrix3::<f64>::zeros();
+    let mut b = nalgebra::Vector3::<f64>::zeros();
+    for p in pts {
+        let (x, y) = (p[0] - c[0], p[1] - c[1]);
+        let row = nalgebra::Vector3::new(x, y, 1.0);
+        a += row * row.transpose();
+        b -= row * (x * x + y * y);
+    }
+    let s = a.lu().solve(&b)?;
+    let (d, e, f) = (s[0], s[1], s[2]);
+    let xc = -0.5 * d;
+    let yc = -0.5 * e;
+    let r2 = xc * xc + yc * yc - f;
+    (r2 > 0.0 && r2.is_finite()).then(|| ([xc + c[0], yc + c[1]], r2.sqrt()))
+}
+
 /// Geometric circle fit: the centre c and radius R minimising the orthogonal distances
 ///     sum_i (|p_i - c| - R)^2,
 /// by Levenberg-Marquardt from Taubin's algebraic fit. Returns (centre, radius), or None when
-/// the points are too few or collinear.
-///
-/// Why not the simpler Kasa fit (min sum (|p|^2 + D x + E y + F)^2, used until session 33): on
-/// a short arc it is biased towards small circles by the points' scatter. The container's
-/// meniscus is fitted on its middle 40 % at W/dx 20 (2 h from each wall), a 45 deg arc at
-/// theta = 15; with the points scattered by up to 0.1 spacings Kasa reads R 5.4 % small, this
-/// fit 0.3 % (test `circle_fit_of_short_scattered_arcs`).
-pub fn fit_circle(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
+/// the points are too few or collinear. The container's meniscus and the interface next to a
+/// container's walls are read with it: the one arc is fitted on the middle 40 % of the gap
+/// at W/dx 20 (2 h from each wall), a 45 deg arc at theta = 15, and with the points scattered
+/// by up to 0.1 spacings the Kasa fit reads R 5.4 % small, this one 0.3 % (test
+/// `circle_fit_of_short_scattered_arcs`).
+pub fn fit_circle_geometric(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
     let (c0, r0) = fit_circle_taubin(pts)?;
     Some(refine_circle(pts, c0, r0).unwrap_or((c0, r0)))
 }
@@ -906,7 +934,7 @@ fn wall_crossing(pts: &[[f64; 2]]) -> f64 {
         .map_or(m[0], |p| p[0]);
     let span = (stt + sss).sqrt();
     let circle = (pts.len() >= 6)
-        .then(|| fit_circle(pts))
+        .then(|| fit_circle_geometric(pts))
         .flatten()
         .filter(|(_, r)| *r < 1e3 * span)
         .map(|(c, r)| {
@@ -972,7 +1000,7 @@ pub fn container_contact(
     let circle = if quartic.is_some() {
         None
     } else {
-        fit_circle(&ul).filter(|(_, r)| *r < 100.0 * (hi - lo))
+        fit_circle_geometric(&ul).filter(|(_, r)| *r < 100.0 * (hi - lo))
     };
     let poly = |c: &[f64; 5], u: f64| -> (f64, f64) {
         let x = (u - mid) / half_gap;

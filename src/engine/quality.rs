@@ -2,8 +2,8 @@
 //! why not). A run that trips no guard can still end with numbers users must not read: a
 //! capillary length the particles do not resolve where a contact line sits on a wall, a drop
 //! that has left the wall it was to wet, a drop that has spread into a wall of the box it did not
-//! touch at the start, a contour that no longer encloses the liquid, a drop or meniscus whose
-//! angle is still moving when the run ends. Each is checked at every output
+//! touch at the start, a contour that no longer encloses the liquid, a container meniscus whose
+//! fitted arc misses a wall, a drop or meniscus whose angle is still moving when the run ends. Each is checked at every output
 //! record (the last at the final record) and reported once, with the simulated time it was
 //! first seen, in `summary.json` `warnings`.
 //!
@@ -59,13 +59,17 @@ pub enum WarningCode {
     /// The liquid reached a wall it did not touch at the first record (a drop spreading into
     /// the side of its box).
     WallReached,
+    /// A container meniscus's fitted arc does not reach a wall (its angle there reads 0 or
+    /// 180 deg, clamped).
+    ArcMissesWall,
 }
 
 impl WarningCode {
     /// Every code, in the order the documentation lists them.
-    pub const ALL: [WarningCode; 6] = [
+    pub const ALL: [WarningCode; 7] = [
         WarningCode::CapillaryLengthUnresolved,
         WarningCode::ContactLineLost,
+        WarningCode::ArcMissesWall,
         WarningCode::WallReached,
         WarningCode::LiquidAreaChanged,
         WarningCode::ContourAreaChanged,
@@ -81,6 +85,7 @@ impl WarningCode {
             WarningCode::ContourAreaChanged => "contour_area_changed",
             WarningCode::NotSettled => "not_settled",
             WarningCode::WallReached => "wall_reached",
+            WarningCode::ArcMissesWall => "arc_misses_wall",
         }
     }
 
@@ -388,6 +393,28 @@ impl Quality {
         }
         if initial.is_none() {
             self.initial_walls = Some(now);
+        }
+        // A container's meniscus (a liquid spanning the box between two walls): its one fitted
+        // arc misses a wall, and the angle there is the clamp's, not a measurement.
+        let axis = rec.get("contact_wall").filter(|w| w.is_finite() && !drop);
+        if let Some(w) = axis {
+            let first = (w as usize).min(2);
+            for (key, s) in [
+                ("contact_angle_left", first),
+                ("contact_angle_right", first + 1),
+            ] {
+                if let Some(a) = rec.get(key).filter(|a| *a == 0.0 || *a == 180.0) {
+                    self.note(
+                        WarningCode::ArcMissesWall,
+                        Some(s),
+                        t,
+                        format!(
+                            "the meniscus's fitted arc does not reach the wall {} at t = {t:.4e}                              s (a near-semicircle off the middle of the gap): its angle there                              reads {a:.0} deg, clamped, not measured; read                              contact_angle_height_width (the angle of the cap of chord W and                              the meniscus depth) and the local angle at the other wall",
+                            SIDES[s]
+                        ),
+                    );
+                }
+            }
         }
         // One contact line of a drop on a wall: its half's fitted circle no longer meets the
         // wall (the angle is clamped to 180 deg).

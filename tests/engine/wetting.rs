@@ -114,9 +114,10 @@ fn circle_fit_of_short_scattered_arcs() {
     // theta = 15 deg a 45 deg arc of R = 0.518 W whose sagitta is 0.8 spacings. Arcs of 45 and
     // 25 deg, 80 points scattered by up to 0.1 spacings (uniform) in both coordinates, 20
     // seeds: the geometric fit must return R unbiased. Measured: mean R -0.34 % / -0.46 %; the
-    // algebraic (Kasa) fit used before session 33, computed below on the same points, -5.4 % /
-    // -36 % (the biased fit fails the bound).
-    use meniscus::engine::diagnostics::fit_circle;
+    // algebraic (Kasa) fit (`fit_circle`), computed below on the same points, -5.4 % /
+    // -36 % (the biased fit fails the bound). The container's arcs are read with the geometric
+    // fit; a sessile drop's halves keep Kasa's (issue #4 note, session 33).
+    use meniscus::engine::diagnostics::fit_circle_geometric;
     let kasa = |pts: &[[f64; 2]]| -> f64 {
         let m = pts.len() as f64;
         let (mx, my) = pts
@@ -149,7 +150,7 @@ fn circle_fit_of_short_scattered_arcs() {
                     ]
                 })
                 .collect();
-            let (_, rf) = fit_circle(&pts).expect("fit");
+            let (_, rf) = fit_circle_geometric(&pts).expect("fit");
             geometric += (rf / r - 1.0) / seeds as f64;
             algebraic += (kasa(&pts) / r - 1.0) / seeds as f64;
         }
@@ -451,6 +452,15 @@ fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point(
     let exact = 0.5 * (c[1] + arc(1.0)) - arc(0.5);
     let depth = cv.measured.get("meniscus_depth").expect("depth");
     assert!((depth - exact).abs() < 0.005, "{depth} vs {exact}");
+    // The clamped angle is flagged, on the near wall only.
+    let mut q = meniscus::engine::quality::Quality::default();
+    q.observe(&sim, &rec);
+    let w: Vec<_> = q
+        .warnings()
+        .into_iter()
+        .map(|w| (w.code.as_str(), w.side))
+        .collect();
+    assert_eq!(w, [("arc_misses_wall", Some("x_min".to_string()))], "{w:?}");
 }
 
 #[test]
