@@ -59,8 +59,8 @@ pub enum WarningCode {
     /// The liquid reached a wall it did not touch at the first record (a drop spreading into
     /// the side of its box).
     WallReached,
-    /// A container meniscus's fitted arc does not reach a wall (its angle there reads 0 or
-    /// 180 deg, clamped).
+    /// At the final record, a container meniscus's fitted arc does not reach a wall (its angle
+    /// there reads 0 or 180 deg, clamped).
     ArcMissesWall,
 }
 
@@ -394,9 +394,13 @@ impl Quality {
         if initial.is_none() {
             self.initial_walls = Some(now);
         }
-        // A container's meniscus (a liquid spanning the box between two walls): its one fitted
-        // arc misses a wall, and the angle there is the clamp's, not a measurement.
-        let axis = rec.get("contact_wall").filter(|w| w.is_finite() && !drop);
+        // A container's meniscus (a liquid spanning the box between two walls) at the final
+        // record: its one fitted arc misses a wall, and the reported angle there is the clamp's,
+        // not a measurement (earlier records are a transient's: the 150 deg meniscus at W/dx 16
+        // is a near-semicircle at t = 0.5 reference times only).
+        let axis = rec
+            .get("contact_wall")
+            .filter(|w| w.is_finite() && !drop && sim.finished());
         if let Some(w) = axis {
             let first = (w as usize).min(2);
             for (key, s) in [

@@ -452,8 +452,11 @@ fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point(
     let exact = 0.5 * (c[1] + arc(1.0)) - arc(0.5);
     let depth = cv.measured.get("meniscus_depth").expect("depth");
     assert!((depth - exact).abs() < 0.005, "{depth} vs {exact}");
-    // The clamped angle is flagged, on the near wall only.
+    // The clamped angle is flagged at the final record, on the near wall only.
     let mut q = meniscus::engine::quality::Quality::default();
+    q.observe(&sim, &rec);
+    assert!(q.warnings().is_empty(), "{:?}", q.warnings());
+    sim.time = scene.time.end;
     q.observe(&sim, &rec);
     let w: Vec<_> = q
         .warnings()
