@@ -620,8 +620,8 @@ fn fit_circle_taubin(pts: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
         .then(|| ([xc + c[0], yc + c[1]], r2.sqrt()))
 }
 
-/// Levenberg-Marquardt on the orthogonal residuals d_i = |p_i - c| - R from (c0, r0); None when
-/// it does not lower the sum of d_i^2 or leaves finite values.
+/// Levenberg-Marquardt on the orthogonal residuals d_i = |p_i - c| - R from (c0, r0), taking only
+/// steps that lower the sum of d_i^2; None when the result is not finite.
 fn refine_circle(pts: &[[f64; 2]], c0: [f64; 2], r0: f64) -> Option<([f64; 2], f64)> {
     let cost = |c: [f64; 2], r: f64| -> f64 {
         pts.iter()
@@ -853,11 +853,13 @@ fn wall_foot(pts: &[[f64; 2]]) -> f64 {
 }
 
 /// t where the interface through points (t, s) next to a wall (s the distance from it, t along
-/// it) meets the wall s = 0: the points' least-squares quadratic b = c0 + c1 a + c2 a^2 in the
-/// frame of their principal axes (a along the major one), so an interface at any angle to the
-/// wall is a graph, continued to the wall at the root nearest the point closest to it (the
-/// line c2 = 0 when the parabola misses the wall or with fewer than 6 points). With 6 points or
-/// more a circle through them is tried first. NaN with fewer than 2 points.
+/// it) meets the wall s = 0. With 6 points or more: a geometric circle through them, cut with
+/// the wall at the intersection nearest the point closest to it, or read at its point nearest
+/// the wall when it turns along the wall before reaching it. Otherwise (or when that circle is
+/// all but straight): the points' least-squares quadratic b = c0 + c1 a + c2 a^2 in the frame of
+/// their principal axes (a along the major one), so an interface at any angle to the wall is a
+/// graph, continued to the wall at the root nearest the point closest to it (the line c2 = 0
+/// when the parabola misses the wall or with fewer than 6 points). NaN with fewer than 2 points.
 fn wall_crossing(pts: &[[f64; 2]]) -> f64 {
     if pts.len() < 2 {
         return f64::NAN;
@@ -926,7 +928,7 @@ fn wall_crossing(pts: &[[f64; 2]]) -> f64 {
         Some(m[0] + a * e1[0] + b * e2[0])
     };
     // A circle through the points first: next to the wall a meniscus is an arc that turns by
-    // tens of degrees within 2 h (15 deg at W/dx 20: from 15 to 55 deg off the wall), more than
+    // tens of degrees within 2 h (15 deg at W/dx 20: from 15 to 67 deg off the wall), more than
     // a parabola follows (it read the exact arc's contact 0.23 spacings low).
     let t_near = pts
         .iter()
@@ -1086,9 +1088,9 @@ pub fn container_contact(
         None => true,
     };
     // The contact heights where the interface itself meets each wall: its crossings within
-    // 2 h of the wall, fitted by a quadratic along their principal direction and continued to
-    // the wall (`wall_crossing`; at 15 deg the interface there runs nearly along the wall, so
-    // it is no graph over the distance from it). The circle's own wall points extrapolate the
+    // 2 h of the wall, fitted by a circle and continued to the wall (`wall_crossing`; at 15 deg
+    // the interface there runs nearly along the wall, so it is no graph over the distance from
+    // it). The one arc's wall points extrapolate the
     // middle 40 % of the gap (2 h from each wall at W/dx 20), which at 15 deg is a 45 deg arc
     // whose sagitta is 0.8 spacings: residuals of 0.005 spacings moved them by 0.2 spacings on
     // the exact arc (-0.009 W of depth; issue #4 note, session 33).
