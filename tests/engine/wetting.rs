@@ -117,23 +117,7 @@ fn circle_fit_of_short_scattered_arcs() {
     // algebraic (Kasa) fit (`fit_circle`), computed below on the same points, -5.4 % /
     // -36 % (the biased fit fails the bound). The container's arcs are read with the geometric
     // fit; a sessile drop's halves keep Kasa's (issue #4 note, session 33).
-    use meniscus::engine::diagnostics::fit_circle_geometric;
-    let kasa = |pts: &[[f64; 2]]| -> f64 {
-        let m = pts.len() as f64;
-        let (mx, my) = pts
-            .iter()
-            .fold((0.0, 0.0), |a, p| (a.0 + p[0] / m, a.1 + p[1] / m));
-        let mut a = nalgebra::Matrix3::<f64>::zeros();
-        let mut b = nalgebra::Vector3::<f64>::zeros();
-        for p in pts {
-            let (x, y) = (p[0] - mx, p[1] - my);
-            let row = nalgebra::Vector3::new(x, y, 1.0);
-            a += row * row.transpose();
-            b -= row * (x * x + y * y);
-        }
-        let s = a.lu().solve(&b).expect("kasa");
-        (0.25 * (s[0] * s[0] + s[1] * s[1]) - s[2]).sqrt()
-    };
+    use meniscus::engine::diagnostics::{fit_circle, fit_circle_geometric};
     let (r, dx) = (0.518f64, 0.05);
     for (arc_deg, tol, kasa_below) in [(45.0f64, 0.005, -0.04), (25.0, 0.007, -0.3)] {
         let (mut geometric, mut algebraic) = (0.0, 0.0);
@@ -152,7 +136,7 @@ fn circle_fit_of_short_scattered_arcs() {
                 .collect();
             let (_, rf) = fit_circle_geometric(&pts).expect("fit");
             geometric += (rf / r - 1.0) / seeds as f64;
-            algebraic += (kasa(&pts) / r - 1.0) / seeds as f64;
+            algebraic += (fit_circle(&pts).expect("kasa").1 / r - 1.0) / seeds as f64;
         }
         eprintln!("arc {arc_deg} deg: R {geometric:+.4} (Kasa {algebraic:+.4})");
         assert!(geometric.abs() < tol, "{arc_deg}: R bias {geometric}");
