@@ -509,6 +509,6 @@ components:
             The engine's run summary (what `meniscus run` writes as summary.json). Its `warnings`
             (absent when none) list what makes a completed run's numbers doubtful, each
             {code, message, time (s, first seen), side?}: `capillary_length_unresolved`,
-            `contact_line_lost`, `arc_misses_wall`, `wall_reached`, `liquid_area_changed`,
+            `cap_unresolved`, `contact_line_lost`, `arc_misses_wall`, `wall_reached`, `liquid_area_changed`,
             `contour_area_changed`,
             `not_settled`.

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the stability report of issue #7: docs/stability/ (report.json, report.csv,
 # report.md, SVG plots) and docs/STABILITY.md. Runs every case of `meniscus validate --suite
-# stiff` in-process, one at a time, niced (46 runs, about 8 CPU minutes on one core of the
+# stiff` in-process, one at a time, niced (46 runs, about 17 CPU minutes on one core of the
 # 2-core reference machine). Extra arguments go to `meniscus validate` (e.g. a case list, --note TEXT,
 # or --from docs/stability/report.json to rewrite the Markdown and plots without running).
 set -euo pipefail

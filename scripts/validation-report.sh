@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Regenerate the validation report: docs/validation/ (report.json, report.csv, report.md, SVG
 # plots) and docs/VALIDATION.md. Runs every validation case in-process at its resolutions (the
-# full list takes about 75 minutes on one core; pass --quick for the small list, a few minutes),
+# full list takes about 130 minutes on one core; pass --quick for the small list, a few minutes),
 # niced, one case at a time, and merges the peer codes' results found in
 # bench/peers/results/*.json (written by bench/peers/*.sh) onto the same plots.
 # Extra arguments go to `meniscus validate` (e.g. --quick, a case list, --note TEXT).

@@ -517,13 +517,21 @@ pub fn rayleigh_taylor(sim: &mut Simulation) -> CaseValues {
 
 /// The contact angle (degrees) of the wall at `side` (0 x_min, 1 x_max, 2 y_min, 3 y_max) as
 /// seen from the non-background phases; 90 for neutral walls.
-fn angle_of_side(scene: &crate::scene::Scene, side: usize) -> f64 {
+pub fn angle_of_side(scene: &crate::scene::Scene, side: usize) -> f64 {
     let theta = scene.contact_angle_deg(side);
     if scene.background_wets() {
         180.0 - theta
     } else {
         theta
     }
+}
+
+/// The 2D circular cap of area `area` (m^2 per unit depth) meeting a wall at `theta` (rad)
+/// (CASES.md, sessile drop): R = sqrt(A / (theta - sin(theta) cos(theta))), base width
+/// w = 2 R sin(theta), height H = R (1 - cos(theta)); returns (R, w, H).
+pub fn circular_cap(area: f64, theta: f64) -> (f64, f64, f64) {
+    let r = (area / (theta - theta.sin() * theta.cos())).sqrt();
+    (r, 2.0 * r * theta.sin(), r * (1.0 - theta.cos()))
 }
 
 /// The 2D sessile shape under gravity (CASES.md): integrate, from the apex, dx/ds = cos(psi),
@@ -611,8 +619,7 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     let theta_deg = angle_of_side(scene, side);
     let theta = theta_deg.to_radians();
     let sigma = scene.sigma().unwrap_or(0.0);
-    let cap_r = (area / (theta - theta.sin() * theta.cos())).sqrt();
-    let (mut width, mut height) = (2.0 * cap_r * theta.sin(), cap_r * (1.0 - theta.cos()));
+    let (cap_r, mut width, mut height) = circular_cap(area, theta);
     // Gravity towards the wall: the Young-Laplace shape of the same area.
     let inward = [[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]][side];
     if let Some(g) = scene.gravity_vector() {

@@ -1090,10 +1090,10 @@ pub fn container_contact(
     // The contact heights where the interface itself meets each wall: its crossings within
     // 2 h of the wall, fitted by a circle and continued to the wall (`wall_crossing`; at 15 deg
     // the interface there runs nearly along the wall, so it is no graph over the distance from
-    // it). The one arc's wall points extrapolate the
-    // middle 40 % of the gap (2 h from each wall at W/dx 20), which at 15 deg is a 45 deg arc
-    // whose sagitta is 0.8 spacings: residuals of 0.005 spacings moved them by 0.2 spacings on
-    // the exact arc (-0.009 W of depth; issue #4 note, session 33).
+    // it). The one arc's wall points extrapolate the middle 40 % of the gap (2 h from each wall
+    // at W/dx 20), which at 15 deg is a 45 deg arc whose sagitta is 0.8 spacings: residuals of
+    // 0.005 spacings moved them by 0.2 spacings on the exact arc (-0.009 W of depth; issue #4
+    // note, session 33).
     let near = 2.0 * sim.h;
     let foot = |wall: f64, dir: f64| -> f64 {
         let pn: Vec<[f64; 2]> = pts

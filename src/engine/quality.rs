@@ -1,11 +1,12 @@
 //! Warnings about a result that are not failures (issue #7: a run must either run or say clearly
 //! why not). A run that trips no guard can still end with numbers users must not read: a
 //! capillary length the particles do not resolve where a contact line sits on a wall, a drop
-//! that has left the wall it was to wet, a drop that has spread into a wall of the box it did not
+//! whose equilibrium cap is too thin or too narrow for the cloud, a drop that has left the wall
+//! it was to wet, a drop that has spread into a wall of the box it did not
 //! touch at the start, a contour that no longer encloses the liquid, a container meniscus whose
-//! fitted arc misses a wall, a drop or meniscus whose angle is still moving when the run ends. Each is checked at every output
-//! record (the last at the final record) and reported once, with the simulated time it was
-//! first seen, in `summary.json` `warnings`.
+//! fitted arc misses a wall, a drop or meniscus whose angle is still moving when the run ends.
+//! Each is checked at every output record (the last two at the final record) and reported once,
+//! with the simulated time it was first seen, in `summary.json` `warnings`.
 //!
 //! The thresholds come from measured runs (`docs/STABILITY.md`): Bond 10 at R0/dx 8 and 10
 //! (l_c = 2.5 and 3.2 spacings) spread into a film with width errors of +27 to +62 %, Bond 1 at
@@ -23,6 +24,13 @@ use crate::scene::Scene;
 /// Fewest spacings per capillary length sqrt(sigma / (|delta rho| g)) where a contact line sits
 /// on a wall under gravity.
 pub const CAPILLARY_LENGTH_SPACINGS: f64 = 4.0;
+/// Fewest smoothing lengths h in the height of the circular cap a drop on one wall relaxes to
+/// (no gravity): a thinner film has no liquid interior in the colour smoothed over h.
+pub const CAP_HEIGHT_H: f64 = 1.0;
+/// Fewest smoothing lengths h in that cap's base: each contact line's wall stencil reaches h
+/// along the wall, so a narrower base has the two lines' fits overlapping (150 deg at R0/dx 8
+/// to 12: bases of 1.9 to 2.9 h, issue #4 note, session 17).
+pub const CAP_BASE_H: f64 = 2.0;
 /// Largest relative change of the liquid's particle area from the first record.
 pub const AREA_CHANGE: f64 = 0.05;
 /// Largest relative change of the area the c~ = 0.5 contour encloses from the first record.
@@ -48,6 +56,9 @@ pub enum WarningCode {
     /// Fewer than [`CAPILLARY_LENGTH_SPACINGS`] spacings per capillary length where a contact
     /// line sits on a wall under gravity.
     CapillaryLengthUnresolved,
+    /// The circular cap a drop on one wall relaxes to (no gravity) is lower than
+    /// [`CAP_HEIGHT_H`] or narrower than [`CAP_BASE_H`] smoothing lengths.
+    CapUnresolved,
     /// A wall the liquid touched is no longer met by the contour (a lifted drop).
     ContactLineLost,
     /// The liquid's particle area changed by more than [`AREA_CHANGE`].
@@ -66,8 +77,9 @@ pub enum WarningCode {
 
 impl WarningCode {
     /// Every code, in the order the documentation lists them.
-    pub const ALL: [WarningCode; 7] = [
+    pub const ALL: [WarningCode; 8] = [
         WarningCode::CapillaryLengthUnresolved,
+        WarningCode::CapUnresolved,
         WarningCode::ContactLineLost,
         WarningCode::ArcMissesWall,
         WarningCode::WallReached,
@@ -80,6 +92,7 @@ impl WarningCode {
     pub fn as_str(self) -> &'static str {
         match self {
             WarningCode::CapillaryLengthUnresolved => "capillary_length_unresolved",
+            WarningCode::CapUnresolved => "cap_unresolved",
             WarningCode::ContactLineLost => "contact_line_lost",
             WarningCode::LiquidAreaChanged => "liquid_area_changed",
             WarningCode::ContourAreaChanged => "contour_area_changed",
@@ -226,6 +239,57 @@ impl Quality {
             time,
             side,
         });
+    }
+
+    /// At the first record: a drop (`drop`) touching one wall (`walls`) with no gravity relaxes to
+    /// the circular cap of its particle area at that wall's angle (CASES.md). When that cap is
+    /// lower than [`CAP_HEIGHT_H`] h (a small angle) or narrower than [`CAP_BASE_H`] h (a large
+    /// one), the cloud cannot represent the equilibrium: warned `cap_unresolved`, with the
+    /// spacing that would resolve it.
+    fn check_cap(&mut self, sim: &Simulation, walls: [bool; 4], drop: bool) {
+        let scene = sim.scene();
+        let mut touched = (0..4).filter(|&s| walls[s]);
+        let (Some(side), None) = (touched.next(), touched.next()) else {
+            return;
+        };
+        if !drop || scene.gravity_vector().is_some() || scene.sigma().is_none() {
+            return;
+        }
+        let Some(area) = self.initial_area else {
+            return;
+        };
+        let theta = crate::cases::angle_of_side(scene, side);
+        let (_, w, height) = crate::cases::circular_cap(area, theta.to_radians());
+        let h = sim.h;
+        // The spacing that gives both their smoothing lengths (h scales with the spacing).
+        let need = sim.dx * (height / (CAP_HEIGHT_H * h)).min(w / (CAP_BASE_H * h));
+        if height < CAP_HEIGHT_H * h || w < CAP_BASE_H * h {
+            self.note(
+                WarningCode::CapUnresolved,
+                Some(side),
+                sim.time,
+                format!(
+                    "the circular cap this drop relaxes to at {theta:.1} deg on the wall {} (its \
+                     particle area {area:.4e} m^2, no gravity) is {:.2} h high and {:.2} h wide \
+                     (h = {h:.4e} m); {}: its angles, width and height are not resolved \
+                     (spacing <= {need:.4e} m)",
+                    SIDES[side],
+                    height / h,
+                    w / h,
+                    if height < CAP_HEIGHT_H * h {
+                        format!(
+                            "below {CAP_HEIGHT_H} h of height the film has no liquid interior in \
+                             the smoothed colour"
+                        )
+                    } else {
+                        format!(
+                            "below {CAP_BASE_H} h of base the two contact lines' wall stencils \
+                             overlap"
+                        )
+                    }
+                ),
+            );
+        }
     }
 
     /// At the final record of a run that relaxes to an equilibrium (a sessile drop, a container's
@@ -393,6 +457,7 @@ impl Quality {
         }
         if initial.is_none() {
             self.initial_walls = Some(now);
+            self.check_cap(sim, now, drop);
         }
         // A container's meniscus (a liquid spanning the box between two walls) at the final
         // record: its one fitted arc misses a wall, and the reported angle there is the clamp's,
@@ -413,7 +478,11 @@ impl Quality {
                         Some(s),
                         t,
                         format!(
-                            "the meniscus's fitted arc does not reach the wall {} at t = {t:.4e}                              s (a near-semicircle off the middle of the gap): its angle there                              reads {a:.0} deg, clamped, not measured; read                              contact_angle_height_width (the angle of the cap of chord W and                              the meniscus depth) and the local angle at the other wall",
+                            "the meniscus's fitted arc does not reach the wall {} at t = {t:.4e} \
+                            s (a near-semicircle off the middle of the gap): its angle there \
+                            reads {a:.0} deg, clamped, not measured; read \
+                            contact_angle_height_width (the angle of the cap of chord W and \
+                            the meniscus depth) and the local angle at the other wall",
                             SIDES[s]
                         ),
                     );

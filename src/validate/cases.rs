@@ -1,7 +1,8 @@
 //! The validation case lists. Targets come from the physics issues (#3 surface tension,
 //! #4 wetting); each metric says which. Resolutions are chosen so that the full list runs in
-//! about 100 minutes on one core of the 2-core reference machine (72 in the report of
-//! 2026-12-22, plus 29 for the container sweep run to rest since session 32) and the quick
+//! about 130 minutes on one core of the 2-core reference machine (72 in the report of
+//! 2026-12-22, plus 29 for the container sweep run to rest since session 32 and 27 for the
+//! settled and checked drops at 15 and 165 deg since session 34) and the quick
 //! list in a few minutes: below R0/dx = 8 (sessile) and W/dx = 16
 //! (container) the contact-angle diagnostics find too few contour points to fit a circle, so
 //! those are the smallest resolutions used.
@@ -28,14 +29,26 @@ fn params(p: &[(&str, Value)]) -> BTreeMap<String, Value> {
 /// The sessile-drop contact angles of the sweep (deg).
 pub const SESSILE_ANGLES: [f64; 5] = [30.0, 60.0, 90.0, 120.0, 150.0];
 
-/// The sessile drop's metrics (#4): the worse side's angle, the cap's width and height, area.
-fn sessile_metrics() -> Vec<MetricSpec> {
+/// The issue's bound on a contact angle at `theta` (deg): 2 deg for 30..150, 4 deg at the
+/// extremes (#4), with its source text.
+fn angle_bound(theta: f64) -> (f64, &'static str) {
+    if (30.0..=150.0).contains(&theta) {
+        (2.0, "#4: within 2 deg for 30..150")
+    } else {
+        (4.0, "#4: within 4 deg at 15 and 165 deg")
+    }
+}
+
+/// The sessile drop's metrics at `theta` (deg; #4): the worse side's angle (within 2 deg for
+/// 30..150, 4 deg outside), the cap's width and height, area.
+fn sessile_metrics(theta: f64) -> Vec<MetricSpec> {
+    let (target, source) = angle_bound(theta);
     vec![
         metric(
             "contact_angle",
             Unit::Degrees,
-            2.0,
-            "#4: within 2 deg for 30..150 (worse of left and right)",
+            target,
+            &format!("{source} (worse of left and right)"),
         ),
         metric(
             "base_width",
@@ -107,7 +120,7 @@ fn sessile_case(
         params: params(&p),
         resolution_name: "R0/dx".into(),
         resolutions: plan.sessile.clone(),
-        metrics: sessile_metrics(),
+        metrics: sessile_metrics(theta),
         record_angles: true,
     }
 }
@@ -124,6 +137,8 @@ struct Plan {
     sessile: Vec<f64>,
     sessile_angles: Vec<f64>,
     sessile_end_times: f64,
+    /// The angles of the settled runs (deg): the sweep's plus the issue's extremes.
+    settled_angles: Vec<f64>,
     /// The end time of the settled runs (the preset's scheme run until the drop is at rest, to
     /// read equilibrium figures); `None` leaves those cases out.
     settled_end_times: Option<f64>,
@@ -231,9 +246,10 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
     }
     // Issue #4 case 1 asks for the equilibrium angle: the same drops with the preset's scheme run
     // to its own end time, long enough for the 6-reference-time runs' `not_settled` drops to come
-    // to rest (issue #4 notes, session 27). The 6-time rows stay: they are Gerris's run length.
+    // to rest (issue #4 notes, session 27), and at the issue's extremes 15 and 165 deg too. The
+    // 6-time rows stay: they are Gerris's run length.
     if let Some(end) = plan.settled_end_times {
-        for &theta in &plan.sessile_angles {
+        for &theta in &plan.settled_angles {
             v.push(sessile_case(
                 &plan,
                 end,
@@ -246,7 +262,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
         // The same with the re-initialisation checked against the sampled zero level (and its
         // in-cloud refusal): it keeps the 30 deg spread stable at R0/dx 10 and 12, where the
         // unchecked preset breaks up (issue #4 note, session 29); not the preset's default.
-        for &theta in &plan.sessile_angles {
+        for &theta in &plan.settled_angles {
             v.push(sessile_case(
                 &plan,
                 end,
@@ -300,12 +316,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
         record_angles: false,
     });
     for &theta in &plan.container_angles {
-        // The issue's bound is 4 deg at 15 and 165 deg, 2 deg between.
-        let (angle_target, angle_source) = if (30.0..=150.0).contains(&theta) {
-            (2.0, "#4: within 2 deg")
-        } else {
-            (4.0, "#4: within 4 deg at 15 and 165 deg")
-        };
+        let (angle_target, angle_source) = angle_bound(theta);
         v.push(CaseSpec {
             id: format!("container-{theta}"),
             title: format!(
@@ -347,6 +358,7 @@ pub fn full_cases() -> Vec<CaseSpec> {
         sessile: vec![8.0, 10.0, 12.0],
         sessile_angles: SESSILE_ANGLES.to_vec(),
         sessile_end_times: 6.0,
+        settled_angles: [15.0, 30.0, 60.0, 90.0, 120.0, 150.0, 165.0].to_vec(),
         settled_end_times: Some(20.0),
         container: vec![16.0, 20.0, 24.0],
         container_angles: vec![15.0, 30.0, 60.0, 120.0, 150.0, 165.0],
@@ -369,6 +381,7 @@ pub fn quick_cases() -> Vec<CaseSpec> {
         sessile: vec![8.0, 9.0, 10.0],
         sessile_angles: vec![30.0, 90.0, 150.0],
         sessile_end_times: 2.0,
+        settled_angles: Vec::new(),
         settled_end_times: None,
         container: vec![16.0, 17.0, 18.0],
         container_angles: vec![60.0, 120.0],

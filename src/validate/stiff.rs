@@ -145,7 +145,8 @@ pub fn stiff_cases() -> Vec<StiffCase> {
         }
     }
     // 2. Contact angle: sessile drops from a half-disc, no gravity, equal densities, R0/dx = 8,
-    // 3 reference times.
+    // 20 reference times: run to rest as the validation's sessile-settled cases are (at 3 the
+    // drops at 5..30 and 150..175 deg were all still moving, so their errors were a transient's).
     for &theta in &THETAS {
         v.push(StiffCase {
             id: format!("theta-{}", id_num(theta)),
@@ -153,12 +154,12 @@ pub fn stiff_cases() -> Vec<StiffCase> {
             factor: "contact angle theta (deg)".into(),
             value: theta,
             value2: None,
-            title: format!("Sessile drop, theta = {theta} deg, R0/dx = 8, equal densities, no gravity, 3 reference times"),
+            title: format!("Sessile drop, theta = {theta} deg, R0/dx = 8, equal densities, no gravity, 20 reference times"),
             preset: "sessile-drop".into(),
             params: params(&[
                 ("theta", num(theta)),
                 ("resolution", num(8.0)),
-                ("end_times", num(3.0)),
+                ("end_times", num(20.0)),
             ]),
             error_keys: keys(&["contact_angle", "height", "base_width"]),
         });

@@ -448,6 +448,9 @@ fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point(
         .map(|w| (w.code.as_str(), w.side))
         .collect();
     assert_eq!(w, [("arc_misses_wall", Some("x_min".to_string()))], "{w:?}");
+    // One line of prose: no run of spaces left by a broken string continuation.
+    let msg = &q.warnings()[0].message;
+    assert!(!msg.contains("  "), "{msg}");
 }
 
 #[test]
@@ -986,4 +989,49 @@ fn contact_line_friction_is_the_backward_euler_drag_of_the_line() {
             assert!((row[k] - ks[2][k]).abs() < 1e-6 * ks[2][k], "{ks:?}");
         }
     }
+}
+
+#[test]
+fn a_drop_whose_cap_the_cloud_cannot_hold_is_warned_at_the_start() {
+    // The half-disc's equilibrium cap (no gravity, R0/dx 8, h = 3 spacings): at 165 deg its
+    // base is 0.37 R0 = 0.98 h, at 5 deg its height 0.23 R0 = 0.61 h; at 90 deg both are
+    // several h. The warning is a property of the scene, given at the first record.
+    use meniscus::engine::diagnostics::record;
+    use meniscus::engine::quality::{Quality, WarningCode};
+    use meniscus::engine::simulation::Simulation;
+    let warned_at = |theta: &str, resolution: &str| {
+        let scene = super::support::preset(
+            "sessile-drop",
+            &[("theta", theta), ("resolution", resolution)],
+        );
+        let mut sim = Simulation::new(&scene).expect("scene");
+        let (rec, _) = record(&mut sim);
+        let mut q = Quality::default();
+        q.observe(&sim, &rec);
+        q.warnings()
+            .into_iter()
+            .filter(|w| w.code == WarningCode::CapUnresolved)
+            .map(|w| (w.side.unwrap_or_default(), w.message))
+            .collect::<Vec<_>>()
+    };
+    let warned = |theta: &str| warned_at(theta, "8");
+    assert!(warned("90").is_empty());
+    assert!(warned("150").len() == 1, "1.89 h of base");
+    let w = warned("165");
+    assert_eq!(w.len(), 1);
+    assert_eq!(w[0].0, "y_min");
+    assert!(
+        w[0].1.contains("0.98 h wide") && w[0].1.contains("base"),
+        "{}",
+        w[0].1
+    );
+    let w = warned("5");
+    assert!(
+        w[0].1.contains("0.61 h high") && w[0].1.contains("film"),
+        "{}",
+        w[0].1
+    );
+    // The spacing it asks for resolves it: 165 deg at R0/dx 17 is not warned.
+    assert!(w[0].1.contains("spacing <="));
+    assert!(warned_at("165", "17").is_empty());
 }

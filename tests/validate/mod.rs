@@ -408,10 +408,9 @@ fn case_selection_dates_and_link_prefixes() {
         assert!(!c.metrics.is_empty() && c.metrics.iter().all(|m| m.target > 0.0));
     }
     // The container sweep spans the 15 .. 165 deg, its angle bound 4 deg at the ends and
-    // 2 deg between.
-    let containers = select(all.clone(), &["container".into()]).expect("select");
+    // 2 deg between; so do the settled sessile drops.
     let angle_target = |id: &str| {
-        let c = containers.iter().find(|c| c.id == id).expect(id);
+        let c = all.iter().find(|c| c.id == id).expect(id);
         c.metrics
             .iter()
             .find(|m| m.key == "contact_angle")
@@ -422,6 +421,10 @@ fn case_selection_dates_and_link_prefixes() {
     assert_eq!(angle_target("container-30"), 2.0);
     assert_eq!(angle_target("container-150"), 2.0);
     assert_eq!(angle_target("container-165"), 4.0);
+    assert_eq!(angle_target("sessile-settled-15"), 4.0);
+    assert_eq!(angle_target("sessile-settled-30"), 2.0);
+    assert_eq!(angle_target("sessile-checked-165"), 4.0);
+    assert_eq!(angle_target("sessile-150"), 2.0);
     let sessile = select(all.clone(), &["sessile".into()]).expect("select");
     assert!(sessile.len() >= 6 && sessile.iter().all(|c| c.id.starts_with("sessile-")));
     assert!(select(all.clone(), &["nope".into()]).is_err());
