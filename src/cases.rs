@@ -776,17 +776,39 @@ fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<
     Some((lc2, theta.cos().signum() * d))
 }
 
+/// +1 when the liquid (the phases other than `phases[0]`) lies on the low side of the
+/// background along `axis` (their mean coordinates compared), -1 when on the high side.
+fn liquid_below(sim: &Simulation, axis: usize) -> f64 {
+    let (mut sum, mut n) = ([0.0; 2], [0.0; 2]);
+    for i in sim.parts.n_wall..sim.parts.len() {
+        let k = usize::from(sim.parts.phase[i] != 0);
+        sum[k] += sim.parts.x[i][axis];
+        n[k] += 1.0;
+    }
+    if n[0] > 0.0 && n[1] > 0.0 && sum[1] / n[1] > sum[0] / n[0] {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
 /// Container (CASES.md): both side walls at theta; meniscus depth (contact height minus centre
 /// height) d = W (1 - sin theta) / (2 cos theta) without gravity, [`container_gravity`] with it.
 /// Angle errors in degrees, the depth error as a fraction of W (the measure); settled or
-/// not judged as the sessile drop's ([`record_angle_error`]).
+/// not judged as the sessile drop's ([`record_angle_error`]). The walls are the pair the
+/// diagnostics read (x_min and x_max, or y_min and y_max); the depth is measured from the
+/// liquid towards the other phase.
 pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     let scene = sim.scene();
     // Without gravity the meniscus is an arc, under gravity the first-integral profile.
     let d = sim.domain;
     let mut cv = CaseValues::default();
-    let w = d.max[0] - d.min[0];
-    let theta_deg = 0.5 * (angle_of_side(scene, 0) + angle_of_side(scene, 1));
+    let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
+    // The walls of the meniscus: x_min and x_max, or y_min and y_max (`contact_wall` 2).
+    let axis = usize::from(get("contact_wall") == 2.0);
+    let other = 1 - axis;
+    let w = d.max[axis] - d.min[axis];
+    let theta_deg = 0.5 * (angle_of_side(scene, 2 * axis) + angle_of_side(scene, 2 * axis + 1));
     let theta = theta_deg.to_radians();
     let mut depth = w * (1.0 - theta.sin()) / (2.0 * theta.cos());
     if let Some((lc2, d_g)) = container_gravity(scene, w, theta) {
@@ -797,14 +819,15 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
             theta.cos().signum() * (2.0 * lc2 * (1.0 - theta.sin())).sqrt(),
         );
     }
-    let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
     // Contact height minus centre height, the contact heights where the interface itself meets
-    // the walls (those of the fitted curve when that is not measurable).
+    // the walls (those of the fitted curve when that is not measurable), measured from the
+    // liquid towards the other phase (CASES.md has the liquid in the lower part; a liquid
+    // filling the upper part has its depth downwards).
     let (cl, cr) = match (get("contact_local_left"), get("contact_local_right")) {
         (l, r) if l.is_finite() && r.is_finite() => (l, r),
         _ => (get("contact_left"), get("contact_right")),
     };
-    let measured = 0.5 * (cl + cr) - get("height");
+    let measured = liquid_below(sim, other) * (0.5 * (cl + cr) - get("height"));
     cv.measured.push("meniscus_depth", measured);
     cv.analytic.push("contact_angle", theta_deg);
     cv.analytic.push("meniscus_depth", depth);

@@ -396,6 +396,39 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
 }
 
 #[test]
+fn a_container_liquid_above_its_meniscus_has_its_depth_downwards() {
+    // The exact 60 deg arc of the test above (concave, contact line at 0.8 W) with the phases
+    // swapped: the liquid fills the upper part and meets the walls at 120 deg, the same
+    // interface. Its depth, from the liquid towards the gas, is downwards: -0.1340 W, CASES.md's
+    // 120 deg value (before, the case measured it upwards, +0.1340, a 0.268 W error).
+    use meniscus::engine::diagnostics::record;
+    use meniscus::engine::simulation::Simulation;
+    let scene = super::support::preset("container", &[("theta", "120"), ("resolution", "20")]);
+    let mut sim = Simulation::new(&scene).expect("scene");
+    let r = 0.5 / 60f64.to_radians().cos();
+    set_container_arc(&mut sim, [0.5, 0.8 + (r * r - 0.25).sqrt()], r, false);
+    for i in 0..sim.parts.len() {
+        sim.parts.phi[i] = -sim.parts.phi[i];
+        if i >= sim.parts.n_wall {
+            sim.parts.phase[i] = 1 - sim.parts.phase[i];
+        }
+    }
+    let (rec, cv) = record(&mut sim);
+    let depth = cv.measured.get("meniscus_depth").expect("depth");
+    let exact = cv.analytic.get("meniscus_depth").expect("exact");
+    assert!((exact + 0.13397).abs() < 1e-4, "{exact}");
+    assert!((depth - exact).abs() < 5e-4, "{depth} vs {exact}");
+    for k in [
+        "contact_angle_left",
+        "contact_angle_right",
+        "contact_angle_height_width",
+    ] {
+        let a = rec.get(k).unwrap_or(f64::NAN);
+        assert!((a - 120.0).abs() < 0.1, "{k} {a}");
+    }
+}
+
+#[test]
 fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point() {
     // A 15 deg meniscus is nearly a semicircle: 0.016 W off the middle (a third of a spacing at
     // W/dx 20, as measured when run to rest) its circle no longer reaches the near wall. phi
