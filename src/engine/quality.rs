@@ -5,8 +5,9 @@
 //! it was to wet, a drop that has spread into a wall of the box it did not
 //! touch at the start, a contour that no longer encloses the liquid, a container meniscus whose
 //! fitted arc misses a wall, a drop or meniscus whose angle is still moving when the run ends.
-//! Each is checked at every output record (the last two at the final record) and reported once,
-//! with the simulated time it was first seen, in `summary.json` `warnings`.
+//! Each is checked at every output record (the equilibrium cap at the first, the container's arc
+//! and the settling at the final record) and reported once, with the simulated time it was
+//! first seen, in `summary.json` `warnings`.
 //!
 //! The thresholds come from measured runs (`docs/STABILITY.md`): Bond 10 at R0/dx 8 and 10
 //! (l_c = 2.5 and 3.2 spacings) spread into a film with width errors of +27 to +62 %, Bond 1 at

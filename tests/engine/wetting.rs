@@ -1049,7 +1049,7 @@ fn a_drop_whose_cap_the_cloud_cannot_hold_is_warned_at_the_start() {
     };
     let warned = |theta: &str| warned_at(theta, "8");
     assert!(warned("90").is_empty());
-    assert!(warned("150").len() == 1, "1.89 h of base");
+    assert_eq!(warned("150").len(), 1, "1.89 h of base");
     let w = warned("165");
     assert_eq!(w.len(), 1);
     assert_eq!(w[0].0, "y_min");
