@@ -99,7 +99,8 @@ pub struct ContactPoint {
     pub theta_eq: f64,
     /// Curvature of the fitted interface at x (1/m, positive when it bends towards phi > 0).
     pub kappa: f64,
-    /// A wall particle next to the point (its neighbour lists seed the gathers).
+    /// The candidate pair's wall particle in the phase that wets (its neighbour lists seed the
+    /// gathers).
     wall: u32,
 }
 
@@ -349,7 +350,9 @@ impl Wetting {
     /// of the fluid's phi within h of it (a spurious sign change of the extrapolated wall phi
     /// under a drop has none; the phases are no test: at a small angle the liquid wedge next to
     /// the line holds no particle); candidates within h of one already found are the same
-    /// point. Around each, the zero crossings of phi between close fluid pairs within
+    /// point. Pairs are taken from their end j in the phase that wets (phi > 0 when theta <= 90
+    /// deg there), so a scene and its mirror with the phases exchanged find the same points.
+    /// Around each, the zero crossings of phi between close fluid pairs within
     /// 2 h are fitted by a quadratic b = c0 + c1 a + c2 a^2 in the frame of their principal
     /// direction (kernel weights): the point x_c is where the curve meets the wall line, and the
     /// local angle theta_d inside the phi > 0 phase is that of the curve's tangent T there
@@ -368,37 +371,50 @@ impl Wetting {
         self.points.clear();
         let pair2 = (1.5 * dx) * (1.5 * dx);
         let reach = 2.0 * h;
-        for j in 0..nw {
-            let pj = parts.phi[j];
-            if pj <= 0.0 {
-                continue;
-            }
-            let Some(side) = side_of(parts.wall_normal[j]) else {
+        for hub in 0..nw {
+            let ph = parts.phi[hub];
+            let Some(side) = side_of(parts.wall_normal[hub]) else {
                 continue;
             };
-            for e in nb.range(j) {
-                let k = nb.index[e] as usize;
+            // The search starts from the wall particle of each pair on the side of the phase
+            // that wets (theta <= 90 deg inside phi > 0: the phi > 0 end), and so does the
+            // gather below: the neighbours of the neighbours of that particle cover the disc of
+            // radius 2 h - |x_c0 - x_hub| about x_c0, not all of it, and choosing the end by the
+            // phases' labels would make a scene and its mirror with the labels exchanged
+            // (phi -> -phi, theta -> pi - theta) gather different particles (issue #4 note,
+            // session 35: 11 against 14 crossings at one wall of a 165 deg container).
+            let wets_positive = self.theta[side] <= std::f64::consts::FRAC_PI_2;
+            if (ph > 0.0) != wets_positive {
+                continue;
+            }
+            for e in nb.range(hub) {
+                let b = nb.index[e] as usize;
                 let d = nb.offset[e];
-                if k >= nw
-                    || parts.phi[k] > 0.0
-                    || side_of(parts.wall_normal[k]) != Some(side)
+                if b >= nw
+                    || (parts.phi[b] > 0.0) == (ph > 0.0)
+                    || side_of(parts.wall_normal[b]) != Some(side)
                     || d[0] * d[0] + d[1] * d[1] > pair2
                 {
                     continue;
                 }
-                let s = pj / (pj - parts.phi[k]);
-                // x_c0 relative to x_j.
+                let s = ph / (ph - parts.phi[b]);
+                // x_c0 relative to x_hub.
                 let c0 = [s * d[0], s * d[1]];
-                let xc0 = dom.wrap([parts.x[j][0] + c0[0], parts.x[j][1] + c0[1]]);
+                let xc0 = dom.wrap([parts.x[hub][0] + c0[0], parts.x[hub][1] + c0[1]]);
                 let l = (d[0] * d[0] + d[1] * d[1]).sqrt();
-                let tw = [-d[0] / l, -d[1] / l];
+                // Along the wall towards phi > 0.
+                let tw = if ph > 0.0 {
+                    [-d[0] / l, -d[1] / l]
+                } else {
+                    [d[0] / l, d[1] / l]
+                };
                 if self.points.iter().any(|p| {
                     let r = dom.offset(p.x, xc0);
                     p.side == side && r[0] * r[0] + r[1] * r[1] < h * h
                 }) {
                     continue;
                 }
-                gather_near(&mut self.gather, nb, nw, j, c0, reach, false);
+                gather_near(&mut self.gather, nb, nw, hub, c0, reach, false);
                 // Zero crossings between close pairs with one end gathered (each pair once: from
                 // its phi > 0 end, or from its other end when that one is not gathered; a thin
                 // liquid wedge holds few particles), offsets from x_c0.
@@ -433,7 +449,7 @@ impl Wetting {
                 {
                     continue;
                 }
-                let nwl = parts.wall_normal[j];
+                let nwl = parts.wall_normal[hub];
                 let en = [-nwl[0], -nwl[1]];
                 let Some((t_c, theta, kappa)) = fit_contact(&self.crossings, tw, en, reach) else {
                     continue;
@@ -454,7 +470,7 @@ impl Wetting {
                     theta,
                     theta_eq: self.theta[side],
                     kappa,
-                    wall: j as u32,
+                    wall: hub as u32,
                 });
             }
         }

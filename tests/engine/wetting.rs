@@ -1068,3 +1068,65 @@ fn a_drop_whose_cap_the_cloud_cannot_hold_is_warned_at_the_start() {
     assert!(w[0].1.contains("spacing <="));
     assert!(warned_at("165", "17").is_empty());
 }
+
+/// Exchanging the phase labels of a scene whose phases have the same properties changes
+/// nothing physical: phi -> -phi, phase -> 1 - phase, theta -> 180 deg - theta. The engine must
+/// then follow the same trajectory to round-off. Before session 35 a 165 deg container meniscus
+/// at W/dx 20 and its mirror (phase 1 above, wetting at 15 deg) parted at the first contact-point
+/// fit: the fit gathered its crossings through the neighbours of the neighbours of the pair's
+/// phi > 0 wall particle, a set that misses part of the disc and depends on which end it starts
+/// from (11 against 14 crossings at one wall); it now starts from the end in the phase that wets.
+#[test]
+fn a_scene_and_its_mirror_with_the_phases_exchanged_follow_one_trajectory() {
+    use meniscus::engine::simulation::Simulation;
+    let scene = super::support::preset(
+        "container",
+        &[("theta", "165"), ("resolution", "16"), ("end_times", "1")],
+    );
+    let mut v = serde_json::to_value(&scene).expect("scene serialises");
+    assert_eq!(v["phases"][0]["density"], v["phases"][1]["density"]);
+    assert_eq!(v["phases"][0]["viscosity"], v["phases"][1]["viscosity"]);
+    // Phase 1 fills the upper part instead (phase 0 is the fill outside the regions), at 15 deg
+    // on the walls.
+    let region = &mut v["regions"][0]["shape"];
+    let level = region["max"][1].clone();
+    region["min"][1] = level;
+    region["max"][1] = serde_json::json!(10.0);
+    for side in ["x_min", "x_max"] {
+        v["boundaries"][side]["contact_angle_deg"] = serde_json::json!(15.0);
+    }
+    let mirror: Scene = serde_json::from_value(v).expect("mirror scene");
+    let mut a = Simulation::new(&scene).expect("scene starts");
+    let mut b = Simulation::new(&mirror).expect("mirror starts");
+    assert!(b.parts.phi.iter().zip(&a.parts.phi).all(|(p, q)| *p == -*q));
+    let mut worst = (0.0f64, 0.0f64);
+    for step in 0..150 {
+        let (ia, ib) = (a.step().expect("step"), b.step().expect("mirror step"));
+        assert_eq!(ia.dt.to_bits(), ib.dt.to_bits(), "dt at step {step}");
+        assert_eq!(a.parts.len(), b.parts.len(), "particles at step {step}");
+        for i in 0..a.parts.len() {
+            let (xa, xb) = (a.parts.x[i], b.parts.x[i]);
+            worst.0 = worst
+                .0
+                .max((xa[0] - xb[0]).abs().max((xa[1] - xb[1]).abs()));
+            worst.1 = worst.1.max((a.parts.phi[i] + b.parts.phi[i]).abs());
+            if i >= a.parts.n_wall {
+                assert_eq!(
+                    a.parts.phase[i],
+                    1 - b.parts.phase[i],
+                    "phase at step {step}"
+                );
+            }
+        }
+        assert!(
+            worst.0 < 1e-12 && worst.1 < 1e-12,
+            "the mirror parted by step {step}: |dx| {:.3e} m, |phi_a + phi_b| {:.3e} m",
+            worst.0,
+            worst.1
+        );
+    }
+    eprintln!(
+        "mirror over 150 steps: |dx| {:.3e}, |dphi| {:.3e}",
+        worst.0, worst.1
+    );
+}
