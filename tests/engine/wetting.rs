@@ -428,6 +428,157 @@ fn a_container_liquid_above_its_meniscus_has_its_depth_downwards() {
     }
 }
 
+/// The force scheme's contact points (`Wetting::find_contact_points`, the local angle and
+/// curvature the line force and the extension use) on an exact interface set as phi, after the
+/// walls' own phi update: (number of points, per point (x along the wall, angle error in deg,
+/// kappa times the exact radius)).
+fn force_points_on(sim: &mut meniscus::Simulation) -> Vec<(f64, f64, f64)> {
+    use meniscus::engine::neighbours::Neighbours;
+    use meniscus::engine::particles::WallBc;
+    use meniscus::engine::wetting::{LineModel, Placement, Wetting};
+    let scene = sim.scene().clone();
+    let (dom, h, dx, nw) = (sim.domain, sim.h, sim.dx, sim.parts.n_wall);
+    let mut nb = Neighbours::default();
+    nb.build(&dom, &sim.parts.x, h);
+    let angles = [0, 1, 2, 3].map(|k| meniscus::cases::angle_of_side(&scene, k));
+    let mut w = Wetting::new(
+        angles,
+        true,
+        Placement::ContactPoint,
+        2.0,
+        vec![WallBc::NoSlip; nw],
+        LineModel::Force,
+    );
+    w.apply(&mut sim.parts, &nb, h);
+    w.find_contact_points(&sim.parts, &nb, &dom, h, dx);
+    let mut p: Vec<(f64, f64, f64)> = w
+        .points()
+        .iter()
+        .map(|p| {
+            let along = if p.side < 2 { p.x[1] } else { p.x[0] };
+            (along, p.theta.to_degrees(), p.kappa)
+        })
+        .collect();
+    p.sort_by(|a, b| a.0.total_cmp(&b.0));
+    p
+}
+
+#[test]
+fn the_force_schemes_contact_points_on_exact_caps_and_arcs() {
+    // Sessile caps of the half-disc's area (R0 = 1) and container arcs set as phi before any
+    // dynamics: the two contact points, where they sit, their local angle against theta and
+    // their curvature against 1 / R. Measured, angle errors left / right (deg):
+    //   caps at R0/dx 10: 30 +0.01 / +0.01, 60 -0.09 / -0.07, 90 -0.61 / -0.66, 120 -0.76 /
+    //   -0.99, 150 -1.47 / -2.29 (the base is 2.4 h: the fits of the two lines overlap);
+    //   at R0/dx 16: 30 +0.03 / -0.02, 60 -0.14 / +0.06, 90 -0.19 / -0.18, 120 -0.22 / -0.40,
+    //   150 -0.15 / -0.21, 165 -0.08 / -0.04; kappa R 0.92 .. 1.01 at 16, 30 .. 150 (165:
+    //   0.88 / 0.89).
+    //   (15 deg finds no point on its exact cap at R0/dx 8 .. 16: the first fluid row, about
+    //   dx off the wall, meets the 15 deg wedge 3.7 dx = 1.24 h from the line, beyond the h the
+    //   search asks a crossing within; issue #4 note, session 36.)
+    // Positions within 4e-4 R0 of x0 -/+ R sin(theta) at 16 (165: 0.0027 / 0.0031).
+    use meniscus::engine::simulation::Simulation;
+    // (theta, angle bound deg, position bound R0, |kappa R - 1| bound); positions and
+    // curvatures checked at R0/dx 16 only.
+    let at_10 = [
+        (30.0f64, 0.05f64, 0.0f64, 0.0f64),
+        (60.0, 0.15, 0.0, 0.0),
+        (90.0, 0.8, 0.0, 0.0),
+        (120.0, 1.2, 0.0, 0.0),
+        (150.0, 2.5, 0.0, 0.0),
+    ];
+    let at_16 = [
+        (30.0, 0.05, 5e-4, 0.02),
+        (60.0, 0.2, 5e-4, 0.04),
+        (90.0, 0.25, 5e-4, 0.04),
+        (120.0, 0.5, 5e-4, 0.07),
+        (150.0, 0.3, 0.001, 0.09),
+        (165.0, 0.15, 0.004, 0.13),
+    ];
+    for (res, cases) in [("10", &at_10[..]), ("16", &at_16[..])] {
+        for &(theta_deg, tol, tol_x, tol_kappa) in cases {
+            let scene = super::support::preset(
+                "sessile-drop",
+                &[("theta", &theta_deg.to_string()), ("resolution", res)],
+            );
+            let mut sim = Simulation::new(&scene).expect("scene");
+            let theta = theta_deg.to_radians();
+            let (r, _, _) = meniscus::cases::circular_cap(0.5 * std::f64::consts::PI, theta);
+            let d = sim.domain;
+            let x0 = 0.5 * (d.min[0] + d.max[0]);
+            let c = [x0, d.min[1] - r * theta.cos()];
+            for i in 0..sim.parts.len() {
+                let x = sim.parts.x[i];
+                let phi = r - ((x[0] - c[0]).powi(2) + (x[1] - c[1]).powi(2)).sqrt();
+                sim.parts.phi[i] = phi;
+                if i >= sim.parts.n_wall {
+                    sim.parts.phase[i] = u8::from(phi > 0.0);
+                }
+            }
+            let p = force_points_on(&mut sim);
+            eprintln!("cap {theta_deg} at R0/dx {res}: {p:?} (R {r:.4})");
+            assert_eq!(p.len(), 2, "{theta_deg} at {res}: {p:?}");
+            for (k, &(x, a, kappa)) in p.iter().enumerate() {
+                let exact = x0 + if k == 0 { -1.0 } else { 1.0 } * r * theta.sin();
+                assert!(
+                    (a - theta_deg).abs() < tol,
+                    "{theta_deg} at {res}: angle {a}"
+                );
+                if res == "16" {
+                    assert!(
+                        (x - exact).abs() < tol_x,
+                        "{theta_deg}: x {x} against {exact}"
+                    );
+                    let kr = kappa * r;
+                    assert!((kr - 1.0).abs() < tol_kappa, "{theta_deg}: kappa R {kr}");
+                }
+            }
+        }
+    }
+    // Container arcs at W/dx 20, set as in the diagnostics test above (contact heights 0.8 W
+    // concave, 0.4 W convex). Measured, angle errors (deg) / contact heights (W) / kappa R,
+    // left and right: 15 -0.84 / -1.78, +0.0072 / +0.0115, 0.86 / 0.88; 30 -0.22 / -0.34,
+    // +0.0014 / +0.0016, 0.93 / 0.94; 60 +0.03 / -0.08, +0.0001, 0.98 / 1.00; 120 +0.11 /
+    // +0.06, -0.0002, 1.00 / 0.99; 150 -0.07 / -0.10, -0.0007, 0.92; 165 +4.38 / +2.00,
+    // -0.023 / -0.012, 0.91 / 0.88. The 15 deg wedge of the wetting phase (the liquid at 15,
+    // the gas at 165) reads 1-4 deg thinner here and +2.1 / +2.4 thicker with the contact at
+    // 0.47 W: at a thin wedge the local angle depends on where the line sits between the
+    // particle rows by that much, and the force scheme's equilibrium with it (issue #4 note,
+    // session 36).
+    for (theta_deg, tol, tol_y, tol_kappa) in [
+        (15.0f64, 2.0f64, 0.012f64, 0.15f64),
+        (30.0, 0.4, 0.002, 0.07),
+        (60.0, 0.1, 2e-4, 0.02),
+        (120.0, 0.15, 3e-4, 0.01),
+        (150.0, 0.15, 0.001, 0.08),
+        (165.0, 4.6, 0.025, 0.13),
+    ] {
+        let scene = super::support::preset(
+            "container",
+            &[("theta", &theta_deg.to_string()), ("resolution", "20")],
+        );
+        let mut sim = Simulation::new(&scene).expect("scene");
+        let theta = theta_deg.to_radians();
+        let r = 0.5 / theta.cos().abs();
+        let convex = theta_deg > 90.0;
+        let (c, level) = if convex {
+            ([0.5, 0.4 - (r * r - 0.25).sqrt()], 0.4)
+        } else {
+            ([0.5, 0.8 + (r * r - 0.25).sqrt()], 0.8)
+        };
+        set_container_arc(&mut sim, c, r, convex);
+        let p = force_points_on(&mut sim);
+        eprintln!("arc {theta_deg} at W/dx 20: {p:?} (R {r:.4})");
+        assert_eq!(p.len(), 2, "{theta_deg}: {p:?}");
+        for &(y, a, kappa) in &p {
+            assert!((a - theta_deg).abs() < tol, "{theta_deg}: angle {a}");
+            assert!((y - level).abs() < tol_y, "{theta_deg}: height {y}");
+            let kr = kappa.abs() * r;
+            assert!((kr - 1.0).abs() < tol_kappa, "{theta_deg}: kappa R {kr}");
+        }
+    }
+}
+
 #[test]
 fn a_container_meniscus_whose_circle_misses_a_wall_is_read_at_its_nearest_point() {
     // A 15 deg meniscus is nearly a semicircle: 0.016 W off the middle (a third of a spacing at
@@ -1098,7 +1249,12 @@ fn a_scene_and_its_mirror_with_the_phases_exchanged_follow_one_trajectory() {
     let mirror: Scene = serde_json::from_value(v).expect("mirror scene");
     let mut a = Simulation::new(&scene).expect("scene starts");
     let mut b = Simulation::new(&mirror).expect("mirror starts");
-    assert!(b.parts.phi.iter().zip(&a.parts.phi).all(|(p, q)| *p == -*q));
+    // With the search started from each pair's phi > 0 end this failed already here: the
+    // creation's contact-point extension then gathered different fluid pairs in the mirror.
+    assert!(
+        b.parts.phi.iter().zip(&a.parts.phi).all(|(p, q)| *p == -*q),
+        "the mirror's phi at creation is not the negated phi"
+    );
     let mut worst = (0.0f64, 0.0f64);
     for step in 0..150 {
         let (ia, ib) = (a.step().expect("step"), b.step().expect("mirror step"));
