@@ -315,6 +315,29 @@ fn set_container_arc(
     }
 }
 
+/// The preset container at W/dx 20 with CASES.md's exact meniscus of angle `theta_deg` set as
+/// phi before any dynamics (radius R = W / (2 |cos theta|)), its contact line at 0.8 W
+/// (concave, the centre above it) or 0.4 W (convex, the centre below): the simulation, R and
+/// the contact height.
+fn exact_container_arc(theta_deg: f64) -> (meniscus::engine::simulation::Simulation, f64, f64) {
+    let scene = super::support::preset(
+        "container",
+        &[("theta", &theta_deg.to_string()), ("resolution", "20")],
+    );
+    let mut sim = meniscus::engine::simulation::Simulation::new(&scene).expect("scene");
+    let r = 0.5 / theta_deg.to_radians().cos().abs();
+    let convex = theta_deg > 90.0;
+    let level = if convex { 0.4 } else { 0.8 };
+    let off = (r * r - 0.25).sqrt();
+    let c = if convex {
+        [0.5, level - off]
+    } else {
+        [0.5, level + off]
+    };
+    set_container_arc(&mut sim, c, r, convex);
+    (sim, r, level)
+}
+
 #[test]
 fn contact_angles_and_depth_of_exact_container_arcs() {
     // The exact meniscus of CASES.md (R = W / (2 |cos theta|), depth W (1 - sin theta) /
@@ -329,7 +352,6 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
     // (residuals of 0.005 spacings on a 45 deg arc of sagitta 0.8 spacings); the depth through
     // the circle's wall points read -0.0090 W at 15 deg, -0.0046 at 30 (session 32).
     use meniscus::engine::diagnostics::record;
-    use meniscus::engine::simulation::Simulation;
     // (theta, wall angles, local angles, depth, depth angle) bounds.
     for (theta_deg, tol_angle, tol_local, tol_depth, tol_cap) in [
         (15.0f64, 1.5, 1.2, 0.004, 0.6),
@@ -339,22 +361,9 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
         (150.0, 0.1, 0.7, 5e-4, 0.1),
         (165.0, 0.6, 1.2, 0.0035, 0.6),
     ] {
-        let scene = super::support::preset(
-            "container",
-            &[("theta", &theta_deg.to_string()), ("resolution", "20")],
-        );
-        let mut sim = Simulation::new(&scene).expect("scene");
+        let (mut sim, _, _) = exact_container_arc(theta_deg);
         let theta = theta_deg.to_radians();
-        let r = 0.5 / theta.cos().abs();
         let depth = (1.0 - theta.sin()) / (2.0 * theta.cos());
-        // The contact line at 0.8 W (concave, the centre above it) or 0.4 W (convex, below).
-        let convex = theta_deg > 90.0;
-        let c = if convex {
-            [0.5, 0.4 - (r * r - 0.25).sqrt()]
-        } else {
-            [0.5, 0.8 + (r * r - 0.25).sqrt()]
-        };
-        set_container_arc(&mut sim, c, r, convex);
         let (rec, cv) = record(&mut sim);
         let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
         let d = cv.measured.get("meniscus_depth").expect("depth");
@@ -430,8 +439,8 @@ fn a_container_liquid_above_its_meniscus_has_its_depth_downwards() {
 
 /// The force scheme's contact points (`Wetting::find_contact_points`, the local angle and
 /// curvature the line force and the extension use) on an exact interface set as phi, after the
-/// walls' own phi update: (number of points, per point (x along the wall, angle error in deg,
-/// kappa times the exact radius)).
+/// walls' own phi update: per point, in order along the wall, (position along the wall, local
+/// angle in deg, signed curvature kappa).
 fn force_points_on(sim: &mut meniscus::Simulation) -> Vec<(f64, f64, f64)> {
     use meniscus::engine::neighbours::Neighbours;
     use meniscus::engine::particles::WallBc;
@@ -553,20 +562,7 @@ fn the_force_schemes_contact_points_on_exact_caps_and_arcs() {
         (150.0, 0.15, 0.001, 0.08),
         (165.0, 4.6, 0.025, 0.13),
     ] {
-        let scene = super::support::preset(
-            "container",
-            &[("theta", &theta_deg.to_string()), ("resolution", "20")],
-        );
-        let mut sim = Simulation::new(&scene).expect("scene");
-        let theta = theta_deg.to_radians();
-        let r = 0.5 / theta.cos().abs();
-        let convex = theta_deg > 90.0;
-        let (c, level) = if convex {
-            ([0.5, 0.4 - (r * r - 0.25).sqrt()], 0.4)
-        } else {
-            ([0.5, 0.8 + (r * r - 0.25).sqrt()], 0.8)
-        };
-        set_container_arc(&mut sim, c, r, convex);
+        let (mut sim, r, level) = exact_container_arc(theta_deg);
         let p = force_points_on(&mut sim);
         eprintln!("arc {theta_deg} at W/dx 20: {p:?} (R {r:.4})");
         assert_eq!(p.len(), 2, "{theta_deg}: {p:?}");
