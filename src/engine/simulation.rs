@@ -343,6 +343,29 @@ impl Simulation {
         self.wetting.is_some()
     }
 
+    /// The wall treatment the scene's walls carry (contact angles, scheme, the contact points
+    /// of the last step), when the scene has one: its configuration is the scene's, as
+    /// `wetting_of` derives it, so a caller probing the contact-line geometry probes what the
+    /// engine runs.
+    pub fn wetting(&self) -> Option<&Wetting> {
+        self.wetting.as_ref()
+    }
+
+    /// The contact points at the present state, located as a step of the force scheme does
+    /// before its line force (METHOD.md 6a): neighbour lists for the present positions, the
+    /// walls' phi condition, then `Wetting::find_contact_points`. It changes only the wall
+    /// particles' phi (as every step's wall update does). Empty without wetting.
+    pub fn locate_contact_points(&mut self) -> &[super::wetting::ContactPoint] {
+        self.ensure_lists();
+        let (dom, h, dx) = (self.domain, self.h, self.dx);
+        let Some(w) = self.wetting.as_mut() else {
+            return &[];
+        };
+        w.apply(&mut self.parts, &self.nb, h);
+        w.find_contact_points(&self.parts, &self.nb, &dom, h, dx);
+        w.points()
+    }
+
     /// Stages this scene runs, in order.
     pub fn stages(&self) -> &[&'static str] {
         &self.stages

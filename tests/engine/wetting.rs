@@ -438,30 +438,13 @@ fn a_container_liquid_above_its_meniscus_has_its_depth_downwards() {
 }
 
 /// The force scheme's contact points (`Wetting::find_contact_points`, the local angle and
-/// curvature the line force and the extension use) on an exact interface set as phi, after the
-/// walls' own phi update: per point, in order along the wall, (position along the wall, local
+/// curvature the line force and the extension use) on an exact interface set as phi, located
+/// by the simulation's own wall treatment after its phi update
+/// (`Simulation::locate_contact_points`): per point, in order along the wall, (position along the wall, local
 /// angle in deg, signed curvature kappa).
 fn force_points_on(sim: &mut meniscus::Simulation) -> Vec<(f64, f64, f64)> {
-    use meniscus::engine::neighbours::Neighbours;
-    use meniscus::engine::particles::WallBc;
-    use meniscus::engine::wetting::{LineModel, Placement, Wetting};
-    let scene = sim.scene().clone();
-    let (dom, h, dx, nw) = (sim.domain, sim.h, sim.dx, sim.parts.n_wall);
-    let mut nb = Neighbours::default();
-    nb.build(&dom, &sim.parts.x, h);
-    let angles = [0, 1, 2, 3].map(|k| meniscus::cases::angle_of_side(&scene, k));
-    let mut w = Wetting::new(
-        angles,
-        true,
-        Placement::ContactPoint,
-        2.0,
-        vec![WallBc::NoSlip; nw],
-        LineModel::Force,
-    );
-    w.apply(&mut sim.parts, &nb, h);
-    w.find_contact_points(&sim.parts, &nb, &dom, h, dx);
-    let mut p: Vec<(f64, f64, f64)> = w
-        .points()
+    let mut p: Vec<(f64, f64, f64)> = sim
+        .locate_contact_points()
         .iter()
         .map(|p| {
             let along = if p.side < 2 { p.x[1] } else { p.x[0] };
@@ -1086,8 +1069,6 @@ fn contact_line_friction_is_the_backward_euler_drag_of_the_line() {
     //   velocity after the step, U / (1 + dt zeta k), is never reversed;
     // - the Young force (the returned total) does not depend on zeta or on u.
     use meniscus::engine::neighbours::Neighbours;
-    use meniscus::engine::particles::WallBc;
-    use meniscus::engine::wetting::{LineModel, Placement, Wetting};
     let scene = super::support::preset("sessile-drop", &[("theta", "60"), ("resolution", "10")]);
     let mut sim = meniscus::Simulation::new(&scene).expect("scene");
     let (dom, h, dx, vol) = (sim.domain, sim.h, sim.dx, sim.particle_area());
@@ -1098,18 +1079,13 @@ fn contact_line_friction_is_the_backward_euler_drag_of_the_line() {
     let mut nb = Neighbours::default();
     nb.build(&dom, &sim.parts.x, h);
     let nw = sim.parts.n_wall;
+    // The simulation's own wall treatment (the preset's: 60 deg floor, force scheme), with the
+    // friction of each call.
+    let wetting = sim.wetting().expect("a drop on a wall").clone();
     // The line force of each contact point: sum_i f_i V over the fluid particles on its side of
     // the drop (the two points are two radii apart, each spreads within h), and the total.
     let forces = |zeta: f64, dt: f64| {
-        let mut w = Wetting::new(
-            [90.0, 90.0, 60.0, 90.0],
-            true,
-            Placement::ContactPoint,
-            2.0,
-            vec![WallBc::NoSlip; nw],
-            LineModel::Force,
-        )
-        .with_friction(zeta);
+        let mut w = wetting.clone().with_friction(zeta);
         assert_eq!(w.find_contact_points(&sim.parts, &nb, &dom, h, dx), 2);
         let mut f = vec![[0.0; 2]; sim.parts.len()];
         let total = w.line_force(&sim.parts, &nb, &dom, &sim.rho, h, vol, 1.0, dt, &mut f);
