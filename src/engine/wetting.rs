@@ -354,10 +354,10 @@ impl Wetting {
     /// deg there), so a scene and its mirror with the phases exchanged find the same points.
     /// Around each, the zero crossings of phi between close fluid pairs gathered as the
     /// neighbours of j's neighbours (within 2 h of j: not the whole 2 h disc about x_c0, so the
-    /// end chosen decides the set) are fitted by a quadratic b = c0 + c1 a + c2 a^2 in the frame of their principal
-    /// direction (kernel weights): the point x_c is where the curve meets the wall line, and the
-    /// local angle theta_d inside the phi > 0 phase is that of the curve's tangent T there
-    /// (pointing into the box) against t_w, the wall tangent towards phi > 0:
+    /// end chosen decides the set) are fitted by a quadratic b = c0 + c1 a + c2 a^2 in the frame
+    /// of their principal direction (kernel weights): the point x_c is where the curve meets the
+    /// wall line, and the local angle theta_d inside the phi > 0 phase is that of the curve's
+    /// tangent T there (pointing into the box) against t_w, the wall tangent towards phi > 0:
     ///     theta_d = atan2(T . e_n, T . t_w),   e_n = -n_w.
     /// Returns the number of points.
     pub fn find_contact_points(

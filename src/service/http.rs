@@ -352,16 +352,21 @@ async fn create_job(
     validate_scene(&scene, &st.config.scene_limits())?;
     let text = serde_json::to_string(&scene).map_err(|e| ApiError::Internal(e.to_string()))?;
     let id = new_id();
-    let rec = st.store.insert(
-        NewJob {
-            id: id.clone(),
-            name: scene.name.clone(),
-            scene: text,
-            preset,
-        },
-        st.config.max_queued,
-    )?;
+    // The live entry exists before the record: a worker may claim, run and finish the job
+    // before this handler runs again, and an entry made after that would never be finished.
     st.hub.ensure(&id);
+    let rec = st
+        .store
+        .insert(
+            NewJob {
+                id: id.clone(),
+                name: scene.name.clone(),
+                scene: text,
+                preset,
+            },
+            st.config.max_queued,
+        )
+        .inspect_err(|_| st.hub.remove(&id))?;
     st.metrics.jobs_submitted.fetch_add(1, Ordering::Relaxed);
     st.wake.notify();
     let location = format!("/api/v1/jobs/{id}");

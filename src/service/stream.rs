@@ -96,15 +96,18 @@ async fn session(st: AppState, id: String, socket: WebSocket, fps: f64, replay: 
         let _ = closed_tx.send(());
     });
     let result = loop {
-        // A job that just ended may still be in the hub: replay it from the store.
-        if let Some(live) = st.hub.get(&id).filter(|l| !l.is_finished()) {
-            break live_session(&st, &live, &mut tx, &mut closed, fps).await;
-        }
+        // The store decides: a worker records the end there before it publishes the final
+        // status to the hub, so a job that has just ended may still look live in the hub. Such
+        // a job is replayed from the store (every stored frame), never streamed as live (only
+        // the latest frame).
         match st.store.get(&id) {
             Ok(Some(rec)) if rec.status.is_finished() => {
                 break stored_session(&st, &id, &mut tx, &mut closed, fps, replay).await;
             }
             Ok(Some(_)) => {
+                if let Some(live) = st.hub.get(&id).filter(|l| !l.is_finished()) {
+                    break live_session(&st, &live, &mut tx, &mut closed, fps).await;
+                }
                 // Queued or running elsewhere (another process sharing the store): wait.
                 tokio::select! {
                     _ = tokio::time::sleep(Duration::from_millis(250)) => {}

@@ -440,8 +440,8 @@ fn a_container_liquid_above_its_meniscus_has_its_depth_downwards() {
 /// The force scheme's contact points (`Wetting::find_contact_points`, the local angle and
 /// curvature the line force and the extension use) on an exact interface set as phi, located
 /// by the simulation's own wall treatment after its phi update
-/// (`Simulation::locate_contact_points`): per point, in order along the wall, (position along the wall, local
-/// angle in deg, signed curvature kappa).
+/// (`Simulation::locate_contact_points`): per point, in order along the wall, (position along
+/// the wall, local angle in deg, signed curvature kappa).
 fn force_points_on(sim: &mut meniscus::Simulation) -> Vec<(f64, f64, f64)> {
     let mut p: Vec<(f64, f64, f64)> = sim
         .locate_contact_points()
@@ -1079,13 +1079,16 @@ fn contact_line_friction_is_the_backward_euler_drag_of_the_line() {
     let mut nb = Neighbours::default();
     nb.build(&dom, &sim.parts.x, h);
     let nw = sim.parts.n_wall;
-    // The simulation's own wall treatment (the preset's: 60 deg floor, force scheme), with the
-    // friction of each call.
-    let wetting = sim.wetting().expect("a drop on a wall").clone();
     // The line force of each contact point: sum_i f_i V over the fluid particles on its side of
-    // the drop (the two points are two radii apart, each spreads within h), and the total.
+    // the drop (the two points are two radii apart, each spreads within h), and the total. The
+    // wall treatment is the simulation's own (the preset's: 60 deg floor, force scheme), with
+    // the friction of each call.
     let forces = |zeta: f64, dt: f64| {
-        let mut w = wetting.clone().with_friction(zeta);
+        let mut w = sim
+            .wetting()
+            .expect("a drop on a wall")
+            .clone()
+            .with_friction(zeta);
         assert_eq!(w.find_contact_points(&sim.parts, &nb, &dom, h, dx), 2);
         let mut f = vec![[0.0; 2]; sim.parts.len()];
         let total = w.line_force(&sim.parts, &nb, &dom, &sim.rho, h, vol, 1.0, dt, &mut f);

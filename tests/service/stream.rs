@@ -260,6 +260,16 @@ async fn finished_jobs_replay_from_stored_frames() {
     let mut ws = connect(&s, &id, "?frames=false").await;
     let g = collect(&mut ws).await;
     assert!(g.frames.is_empty());
+    // A worker records the end in the store before it publishes the final status to its live
+    // entry. A client that comes in between still gets the stored replay, not a live stream.
+    let live = s.server.state.hub.ensure(&id);
+    live.publish_diagnostics(10, "{\"type\":\"diagnostics\",\"index\":10}".into());
+    let mut ws = connect(&s, &id, "").await;
+    let g = collect(&mut ws).await;
+    assert_eq!(indices(&g), (0..=10).collect::<Vec<u64>>());
+    assert_eq!(g.frames.len(), 11);
+    assert_eq!(g.status["status"], "completed");
+    s.server.state.hub.remove(&id);
     // Absurd frame rates are clamped, never a panic; a malformed one is a 400.
     let mut ws = connect(&s, &id, "?frames=false&fps=1e-300").await;
     assert_eq!(collect(&mut ws).await.diagnostics.len(), 11);
