@@ -25,6 +25,7 @@ use super::error::ApiError;
 use super::http::{job_of, path_id, query_map};
 use super::jobs::{Event, LiveJob};
 use super::metrics::ClientGuard;
+use super::store::JobRecord;
 use super::worker::{diagnostics_message, status_message};
 use super::AppState;
 
@@ -102,7 +103,7 @@ async fn session(st: AppState, id: String, socket: WebSocket, fps: f64, replay: 
         // the latest frame).
         match st.store.get(&id) {
             Ok(Some(rec)) if rec.status.is_finished() => {
-                break stored_session(&st, &id, &mut tx, &mut closed, fps, replay).await;
+                break stored_session(&st, &id, &rec, &mut tx, &mut closed, fps, replay).await;
             }
             Ok(Some(_)) => {
                 if let Some(live) = st.hub.get(&id).filter(|l| !l.is_finished()) {
@@ -246,17 +247,17 @@ async fn live_session(
     }
 }
 
+/// Replay a finished job from its store record `rec` (already read by `session`): meta, every
+/// stored diagnostics row, the stored frames when `replay`, then the final status.
 async fn stored_session(
     st: &AppState,
     id: &str,
+    rec: &JobRecord,
     tx: &mut Tx,
     closed: &mut tokio::sync::oneshot::Receiver<()>,
     fps: f64,
     replay: bool,
 ) -> Result<(), Gone> {
-    let Ok(Some(rec)) = st.store.get(id) else {
-        return Ok(());
-    };
     let meta = rec.meta.clone().unwrap_or_else(|| {
         json!({"type": "meta", "job": id, "particles": null, "fields": [], "phase": false})
             .to_string()
@@ -283,5 +284,5 @@ async fn stored_session(
             }
         }
     }
-    text(tx, &status_message(&rec)).await
+    text(tx, &status_message(rec)).await
 }
