@@ -441,21 +441,33 @@ impl Wetting {
                         }
                     }
                 }
-                // A contact point is where an interface meets the wall: a crossing within h of it
-                // (a spurious sign change of the extrapolated wall phi under a drop has none).
-                if !self
-                    .crossings
-                    .iter()
-                    .any(|z| z[0] * z[0] + z[1] * z[1] < h * h)
-                {
-                    continue;
-                }
                 let nwl = parts.wall_normal[hub];
                 let en = [-nwl[0], -nwl[1]];
                 let Some((t_c, theta, kappa)) = fit_contact(&self.crossings, tw, en, reach) else {
                     continue;
                 };
                 if t_c.abs() > h {
+                    continue;
+                }
+                // A contact point is where an interface meets the wall: a crossing near it (a
+                // spurious sign change of the extrapolated wall phi under a drop has none). The
+                // first crossing of a wedge of angle theta lies about y_1 / sin(theta) from its
+                // tip, y_1 the height of the first pair of fluid rows it crosses (up to about
+                // 1.5 dx where the first row has lifted off the wall): within h only for theta
+                // from about 30 to 150 deg. Asking for one within h at every angle dropped the
+                // points of a 15 deg drop once its wedge thinned towards the wall's angle, and
+                // the line, without its force, stalled 10 deg short at R0/dx 16 (issue #4 note,
+                // session 40). The radius follows the wall's angle, which the wedge approaches,
+                // not the fitted one: taken from the fit, it also grew where a 30 deg line's
+                // angle dipped while spreading, and seed 0 of the 30 deg test then read its
+                // contour area 4.8 % large instead of 0.9 %.
+                let sin_eq = self.theta[side].sin().max(1e-3);
+                let near = (1.5 * dx / sin_eq).clamp(h, reach);
+                if !self
+                    .crossings
+                    .iter()
+                    .any(|z| z[0] * z[0] + z[1] * z[1] <= near * near)
+                {
                     continue;
                 }
                 let x = dom.wrap([xc0[0] + t_c * tw[0], xc0[1] + t_c * tw[1]]);
@@ -869,9 +881,10 @@ fn gathered(gather: &[(u32, Vec2)], b: u32) -> bool {
 /// `reach`) in the frame (u, u_perp) of the points' principal direction, met with the wall line
 /// (e_n . p = 0, e_n into the box) by Newton's method. Returns (t_c, theta_d): the point's
 /// coordinate along `tw` and the angle of the curve's tangent there against `tw` (rad, in
-/// (0, pi)); None with fewer than 4 points or a degenerate fit.
+/// (0, pi)); with 3 points a line (c2 = 0: a thin wedge next to the wall holds few crossings
+/// within `reach`), None with fewer or a degenerate fit.
 fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64, f64)> {
-    if pts.len() < 4 {
+    if pts.len() < 3 {
         return None;
     }
     // Kernel weights, recomputed per pass (no allocation per contact point and step).
@@ -909,7 +922,14 @@ fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64
         m += wi * v * v.transpose();
         r += wi * b * v;
     }
-    let c = m.cholesky()?.solve(&r);
+    let c = if pts.len() < 4 {
+        let m2 = m.fixed_view::<2, 2>(0, 0).into_owned();
+        let r2 = r.fixed_rows::<2>(0).into_owned();
+        let c2 = m2.cholesky()?.solve(&r2);
+        nalgebra::Vector3::new(c2[0], c2[1], 0.0)
+    } else {
+        m.cholesky()?.solve(&r)
+    };
     let (un, upn) = (u[0] * en[0] + u[1] * en[1], up[0] * en[0] + up[1] * en[1]);
     // eta(a) = a u_n + b(a) up_n = 0.
     let mut a = 0.0;

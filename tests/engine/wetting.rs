@@ -465,21 +465,25 @@ fn the_force_schemes_contact_points_on_exact_caps_and_arcs() {
     //   at R0/dx 16: 30 +0.03 / -0.02, 60 -0.14 / +0.06, 90 -0.19 / -0.18, 120 -0.22 / -0.40,
     //   150 -0.15 / -0.21, 165 -0.08 / -0.04; kappa R 0.92 .. 1.01 at 16, 30 .. 150 (165:
     //   0.88 / 0.89).
-    //   (15 deg finds no point on its exact cap at R0/dx 8 .. 16: the first fluid row, about
-    //   dx off the wall, meets the 15 deg wedge 3.7 dx = 1.24 h from the line, beyond the h the
-    //   search asks a crossing within; issue #4 note, session 36.)
-    // Positions within 4e-4 R0 of x0 -/+ R sin(theta) at 16 (165: 0.0027 / 0.0031).
+    //   15 deg: +0.71 / +0.02 at 10, -0.04 / +0.31 at 16, kappa R 0.97 / 1.22 at 16. (Until
+    //   session 40 it found no point on its exact cap at R0/dx 8 .. 16: the first fluid row
+    //   meets the 15 deg wedge about 1.24 h from the line, beyond the h the search asked a
+    //   crossing within; the radius now follows the wall's angle, issue #4 note, session 40.)
+    // Positions within 4e-4 R0 of x0 -/+ R sin(theta) at 16 (165: 0.0027 / 0.0031; 15: 5e-4 /
+    // 0.0035).
     use meniscus::engine::simulation::Simulation;
     // (theta, angle bound deg, position bound R0, |kappa R - 1| bound); positions and
     // curvatures checked at R0/dx 16 only.
     let at_10 = [
-        (30.0f64, 0.05f64, 0.0f64, 0.0f64),
+        (15.0f64, 0.8f64, 0.0f64, 0.0f64),
+        (30.0, 0.05, 0.0, 0.0),
         (60.0, 0.15, 0.0, 0.0),
         (90.0, 0.8, 0.0, 0.0),
         (120.0, 1.2, 0.0, 0.0),
         (150.0, 2.5, 0.0, 0.0),
     ];
     let at_16 = [
+        (15.0, 0.4, 0.004, 0.25),
         (30.0, 0.05, 5e-4, 0.02),
         (60.0, 0.2, 5e-4, 0.04),
         (90.0, 0.25, 5e-4, 0.04),
