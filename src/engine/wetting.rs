@@ -441,26 +441,19 @@ impl Wetting {
                         }
                     }
                 }
-                let nwl = parts.wall_normal[hub];
-                let en = [-nwl[0], -nwl[1]];
-                let Some((t_c, theta, kappa)) = fit_contact(&self.crossings, tw, en, reach) else {
-                    continue;
-                };
-                if t_c.abs() > h {
-                    continue;
-                }
                 // A contact point is where an interface meets the wall: a crossing near it (a
                 // spurious sign change of the extrapolated wall phi under a drop has none). The
                 // first crossing of a wedge of angle theta lies about y_1 / sin(theta) from its
-                // tip, y_1 the height of the first pair of fluid rows it crosses (up to about
-                // 1.5 dx where the first row has lifted off the wall): within h only for theta
-                // from about 30 to 150 deg. Asking for one within h at every angle dropped the
-                // points of a 15 deg drop once its wedge thinned towards the wall's angle, and
-                // the line, without its force, stalled 10 deg short at R0/dx 16 (issue #4 note,
-                // session 40). The radius follows the wall's angle, which the wedge approaches,
-                // not the fitted one: taken from the fit, it also grew where a 30 deg line's
-                // angle dipped while spreading, and seed 0 of the 30 deg test then read its
-                // contour area 4.8 % large instead of 0.9 %.
+                // tip, y_1 the height of the first pair of fluid rows it crosses (up to about 1.5
+                // dx where the first row has lifted off the wall): within h = 3 dx (the default
+                // `smoothing_factor`) only for theta from about 30 to 150 deg. Asking for one
+                // within h at every angle dropped the points of a 15 deg drop once its wedge
+                // thinned towards the wall's angle, and the line, without its force, stalled 10 deg
+                // short at R0/dx 16 (issue #4 note, session 40). The radius follows the wall's
+                // angle, which the wedge approaches, not the fitted one: taken from the fit, it
+                // also grew where a 30 deg line's angle dipped while spreading, and seed 0 of the
+                // 30 deg test then read its contour area 4.8 % large instead of 0.9 %. It depends
+                // on the crossings only, so it comes before the fit.
                 let sin_eq = self.theta[side].sin().max(1e-3);
                 let near = (1.5 * dx / sin_eq).clamp(h, reach);
                 if !self
@@ -468,6 +461,14 @@ impl Wetting {
                     .iter()
                     .any(|z| z[0] * z[0] + z[1] * z[1] <= near * near)
                 {
+                    continue;
+                }
+                let nwl = parts.wall_normal[hub];
+                let en = [-nwl[0], -nwl[1]];
+                let Some((t_c, theta, kappa)) = fit_contact(&self.crossings, tw, en, reach) else {
+                    continue;
+                };
+                if t_c.abs() > h {
                     continue;
                 }
                 let x = dom.wrap([xc0[0] + t_c * tw[0], xc0[1] + t_c * tw[1]]);

@@ -103,7 +103,7 @@ async fn session(st: AppState, id: String, socket: WebSocket, fps: f64, replay: 
         // the latest frame).
         match st.store.get(&id) {
             Ok(Some(rec)) if rec.status.is_finished() => {
-                break stored_session(&st, &id, &rec, &mut tx, &mut closed, fps, replay).await;
+                break stored_session(&st, &rec, &mut tx, &mut closed, fps, replay).await;
             }
             Ok(Some(_)) => {
                 if let Some(live) = st.hub.get(&id).filter(|l| !l.is_finished()) {
@@ -251,13 +251,13 @@ async fn live_session(
 /// stored diagnostics row, the stored frames when `replay`, then the final status.
 async fn stored_session(
     st: &AppState,
-    id: &str,
     rec: &JobRecord,
     tx: &mut Tx,
     closed: &mut tokio::sync::oneshot::Receiver<()>,
     fps: f64,
     replay: bool,
 ) -> Result<(), Gone> {
+    let id = rec.id.as_str();
     let meta = rec.meta.clone().unwrap_or_else(|| {
         json!({"type": "meta", "job": id, "particles": null, "fields": [], "phase": false})
             .to_string()
