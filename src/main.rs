@@ -113,6 +113,12 @@ enum Cmd {
         /// and id (e.g. one case re-run after a change, merged into the full report with --from).
         #[arg(long = "merge")]
         merge: Vec<PathBuf>,
+        /// With the accuracy suite: the runs of these report.json files replace the runs at the
+        /// same resolution of the case of the same code and id, and the case's other runs are
+        /// kept (e.g. one case re-run at some of its resolutions); a case not in the report is
+        /// added. With --suite stiff the same as --merge.
+        #[arg(long = "merge-runs")]
+        merge_runs: Vec<PathBuf>,
         /// A note for the top of the Markdown report; repeatable.
         #[arg(long = "note")]
         notes: Vec<String>,
@@ -251,6 +257,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             doc,
             from,
             merge,
+            merge_runs,
             notes,
             threads,
             list,
@@ -261,7 +268,7 @@ fn real_main() -> anyhow::Result<ExitCode> {
             &out.unwrap_or_else(|| PathBuf::from("stability")),
             doc.as_deref(),
             from.as_deref(),
-            &merge,
+            &[merge, merge_runs].concat(),
             &notes,
             threads,
             list,
@@ -281,12 +288,14 @@ fn real_main() -> anyhow::Result<ExitCode> {
             list,
             quiet,
             merge,
+            merge_runs,
         } => validate_cmd(
             cases,
             quick,
             &out.unwrap_or_else(|| PathBuf::from("validation")),
             doc.as_deref(),
             &[peers, merge].concat(),
+            &merge_runs,
             from.as_deref(),
             &resolutions,
             &notes,
@@ -392,6 +401,7 @@ fn validate_cmd(
     out: &std::path::Path,
     doc: Option<&std::path::Path>,
     peers: &[PathBuf],
+    merge_runs: &[PathBuf],
     from: Option<&std::path::Path>,
     resolutions: &[f64],
     notes: &[String],
@@ -462,6 +472,11 @@ fn validate_cmd(
         .map(|p| validate::Report::read(p))
         .collect::<Result<Vec<_>, _>>()?;
     report.merge_peers(peer_reports);
+    let run_reports = merge_runs
+        .iter()
+        .map(|p| validate::Report::read(p))
+        .collect::<Result<Vec<_>, _>>()?;
+    report.merge_runs(run_reports);
     let order: Vec<String> = validate::full_cases().into_iter().map(|c| c.id).collect();
     report.sort_cases(&order);
     validate::write_report(&mut report, out, doc)?;

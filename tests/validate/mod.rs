@@ -226,6 +226,69 @@ fn validate_merge_replaces_a_re_run_case_in_the_full_report() {
 }
 
 #[test]
+fn validate_merge_runs_replaces_only_the_re_run_resolutions() {
+    // `meniscus validate --from report.json --merge-runs rerun.json`: the re-run at R/dx 10
+    // and 20 replaces the run at 10 and adds 20; the runs at 8 and 14 are kept, ascending, and
+    // the orders are refitted over all four; a case new to the report is added.
+    let dir = tempfile::tempdir().expect("tempdir");
+    let base = synthetic_report();
+    let s = spec("static-drop", Unit::Relative, 0.01);
+    let rerun = Report::new(
+        vec![
+            CaseReport::new(
+                &s,
+                "meniscus",
+                vec![
+                    run(10.0, Some(0.03), "completed", 0.01),
+                    run(20.0, Some(0.005), "completed", 0.01),
+                ],
+            ),
+            CaseReport::new(
+                &spec("square-drop", Unit::Relative, 0.01),
+                "meniscus",
+                vec![run(6.0, Some(0.005), "completed", 0.01)],
+            ),
+        ],
+        false,
+        1,
+        1.0,
+    );
+    let (b, m) = (dir.path().join("base.json"), dir.path().join("rerun.json"));
+    std::fs::write(&b, serde_json::to_string(&base).expect("json")).expect("write");
+    std::fs::write(&m, serde_json::to_string(&rerun).expect("json")).expect("write");
+    let out = dir.path().join("out");
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_meniscus"))
+        .args(["validate", "--quiet", "--from"])
+        .arg(&b)
+        .arg("--merge-runs")
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .expect("meniscus runs");
+    assert!(st.success());
+    let r = Report::read(&out.join("report.json")).expect("merged report");
+    assert_eq!(r.cases.len(), 2, "{:?}", r.case_ids());
+    let sd = r
+        .cases
+        .iter()
+        .find(|c| c.id == "static-drop")
+        .expect("static-drop");
+    let res: Vec<f64> = sd.runs.iter().map(|x| x.resolution).collect();
+    assert_eq!(res, [8.0, 10.0, 14.0, 20.0]);
+    let errs: Vec<Option<f64>> = sd.runs.iter().map(|x| x.error("pressure_jump")).collect();
+    assert_eq!(errs, [Some(0.04), Some(0.03), None, Some(0.005)]);
+    assert_eq!(sd.runs[2].status, "diverged");
+    // The order over 8, 10, 20 (the diverged run has no error): from the three points, not
+    // from the two of the re-run.
+    let pts = [(8.0, 0.04), (10.0, 0.03), (20.0, 0.005)];
+    let want = fit_order(&pts).expect("order");
+    let got = sd.orders[0].order.expect("fitted order");
+    assert!((got - want).abs() < 1e-12, "{got} vs {want}");
+    assert!(r.cases.iter().any(|c| c.id == "square-drop"));
+}
+
+#[test]
 fn side_by_side_states_noise_cost_and_peer_angle_histories() {
     let mut r = synthetic_report();
     // A noisy peer (two schemes as two codes): the best error is within its noise.
