@@ -467,16 +467,14 @@ fn validate_cmd(
             report.notes.push(n.clone());
         }
     }
-    let peer_reports = peers
-        .iter()
-        .map(|p| validate::Report::read(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    report.merge_peers(peer_reports);
-    let run_reports = merge_runs
-        .iter()
-        .map(|p| validate::Report::read(p))
-        .collect::<Result<Vec<_>, _>>()?;
-    report.merge_runs(run_reports);
+    let read_all = |paths: &[PathBuf]| {
+        paths
+            .iter()
+            .map(|p| validate::Report::read(p))
+            .collect::<Result<Vec<_>, _>>()
+    };
+    report.merge_peers(read_all(peers)?);
+    report.merge_runs(read_all(merge_runs)?);
     let order: Vec<String> = validate::full_cases().into_iter().map(|c| c.id).collect();
     report.sort_cases(&order);
     validate::write_report(&mut report, out, doc)?;

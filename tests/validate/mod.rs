@@ -172,11 +172,31 @@ fn report_round_trips_through_json_and_shows_misses() {
         .any(|l| l.starts_with("static-drop,gerris,R/dx,16,")));
 }
 
+/// `meniscus validate --from base --FLAG rerun --out DIR` on the two reports written to a
+/// temporary directory; the report it writes.
+fn merge_on_the_command_line(base: &Report, rerun: &Report, flag: &str) -> Report {
+    let dir = tempfile::tempdir().expect("tempdir");
+    let (b, m) = (dir.path().join("base.json"), dir.path().join("rerun.json"));
+    std::fs::write(&b, serde_json::to_string(base).expect("json")).expect("write");
+    std::fs::write(&m, serde_json::to_string(rerun).expect("json")).expect("write");
+    let out = dir.path().join("out");
+    let st = std::process::Command::new(env!("CARGO_BIN_EXE_meniscus"))
+        .args(["validate", "--quiet", "--from"])
+        .arg(&b)
+        .arg(flag)
+        .arg(&m)
+        .arg("--out")
+        .arg(&out)
+        .status()
+        .expect("meniscus runs");
+    assert!(st.success());
+    Report::read(&out.join("report.json")).expect("merged report")
+}
+
 #[test]
 fn validate_merge_replaces_a_re_run_case_in_the_full_report() {
     // `meniscus validate --from report.json --merge rerun.json`: the re-run case replaces the
     // one of the same code and id (not added beside it), the others are kept.
-    let dir = tempfile::tempdir().expect("tempdir");
     let mut base = synthetic_report();
     let other = spec("square-drop", Unit::Relative, 0.01);
     base.cases.push(CaseReport::new(
@@ -199,21 +219,7 @@ fn validate_merge_replaces_a_re_run_case_in_the_full_report() {
         1,
         1.0,
     );
-    let (b, m) = (dir.path().join("base.json"), dir.path().join("rerun.json"));
-    std::fs::write(&b, serde_json::to_string(&base).expect("json")).expect("write");
-    std::fs::write(&m, serde_json::to_string(&rerun).expect("json")).expect("write");
-    let out = dir.path().join("out");
-    let st = std::process::Command::new(env!("CARGO_BIN_EXE_meniscus"))
-        .args(["validate", "--quiet", "--from"])
-        .arg(&b)
-        .arg("--merge")
-        .arg(&m)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .expect("meniscus runs");
-    assert!(st.success());
-    let r = Report::read(&out.join("report.json")).expect("merged report");
+    let r = merge_on_the_command_line(&base, &rerun, "--merge");
     assert_eq!(r.cases.len(), 2, "{:?}", r.case_ids());
     let sd = r
         .cases
@@ -230,7 +236,6 @@ fn validate_merge_runs_replaces_only_the_re_run_resolutions() {
     // `meniscus validate --from report.json --merge-runs rerun.json`: the re-run at R/dx 10
     // and 20 replaces the run at 10 and adds 20; the runs at 8 and 14 are kept, ascending, and
     // the orders are refitted over all four; a case new to the report is added.
-    let dir = tempfile::tempdir().expect("tempdir");
     let base = synthetic_report();
     let s = spec("static-drop", Unit::Relative, 0.01);
     let rerun = Report::new(
@@ -253,21 +258,7 @@ fn validate_merge_runs_replaces_only_the_re_run_resolutions() {
         1,
         1.0,
     );
-    let (b, m) = (dir.path().join("base.json"), dir.path().join("rerun.json"));
-    std::fs::write(&b, serde_json::to_string(&base).expect("json")).expect("write");
-    std::fs::write(&m, serde_json::to_string(&rerun).expect("json")).expect("write");
-    let out = dir.path().join("out");
-    let st = std::process::Command::new(env!("CARGO_BIN_EXE_meniscus"))
-        .args(["validate", "--quiet", "--from"])
-        .arg(&b)
-        .arg("--merge-runs")
-        .arg(&m)
-        .arg("--out")
-        .arg(&out)
-        .status()
-        .expect("meniscus runs");
-    assert!(st.success());
-    let r = Report::read(&out.join("report.json")).expect("merged report");
+    let r = merge_on_the_command_line(&base, &rerun, "--merge-runs");
     assert_eq!(r.cases.len(), 2, "{:?}", r.case_ids());
     let sd = r
         .cases
