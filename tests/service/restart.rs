@@ -112,10 +112,14 @@ async fn a_crash_loses_nothing() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn a_graceful_shutdown_requeues_the_running_job() {
     let s = TestServer::start_with(|c| c.checkpoint_every = 100_000).await;
-    let scene = long(2.0);
+    // Long enough (500 steps, about 1 s on an idle machine) to be seen running: the store's
+    // step moves with the 500 ms heartbeat, and with long(2.0) (0.4 s) the first record showing
+    // step >= 20 could be the completed one, so the shutdown had nothing to give back (a CI
+    // failure of session 41). The condition asks for a running job, not only for its step.
+    let scene = long(5.0);
     let id = s.submit(scene.clone()).await;
     s.wait_for(&id, Duration::from_secs(30), |j| {
-        j["step"].as_u64() >= Some(20)
+        j["status"] == "running" && j["step"].as_u64() >= Some(20)
     })
     .await;
     let dir = s.dir;
