@@ -498,8 +498,9 @@ async fn presets_health_report_and_page() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn two_workers_run_two_jobs_at_once() {
     let s = TestServer::start_with(|c| c.workers = 2).await;
-    let a = s.submit(long(2.0)).await;
-    let b = s.submit(long(2.0)).await;
+    // 500 steps each (about 1 s), so neither can finish before the other is claimed.
+    let a = s.submit(long(5.0)).await;
+    let b = s.submit(long(5.0)).await;
     let t0 = std::time::Instant::now();
     loop {
         let (ja, jb) = (s.job(&a).await, s.job(&b).await);

@@ -210,12 +210,15 @@ async fn two_phases_and_walls_are_in_meta_and_frames() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn late_and_slow_clients_get_every_record() {
     let s = TestServer::start_with(|c| c.stream_fps = 5.0).await;
-    let id = s.submit(long(2.0)).await;
+    // 500 steps, about 1 s: the store's progress moves with the 500 ms heartbeat, so on a
+    // shorter job the first record past 0.3 could be the completed one, and the "late" client
+    // would get the stored replay instead of the live stream.
+    let id = s.submit(long(5.0)).await;
     // A client that reads nothing until the job is over.
     let mut slow = connect(&s, &id, "").await;
-    // A client joining half way.
+    // A client joining half way, while the job still runs.
     s.wait_for(&id, Duration::from_secs(20), |j| {
-        j["progress"].as_f64() > Some(0.3)
+        j["status"] == "running" && j["progress"].as_f64() > Some(0.3)
     })
     .await;
     let mut late = connect(&s, &id, "").await;
@@ -238,7 +241,7 @@ async fn late_and_slow_clients_get_every_record() {
         "diagnostics are never dropped"
     );
     assert_eq!(gs.status["status"], "completed");
-    // 5 frames per second at most: a 1-2 s run cannot send 200 steps' worth.
+    // 5 frames per second at most: a 1-3 s run cannot send 500 steps' worth.
     assert!(gs.frames.len() < 40, "{} frames", gs.frames.len());
     s.server.shutdown().await;
 }
