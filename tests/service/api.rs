@@ -377,7 +377,12 @@ async fn token_is_required_when_configured() {
 #[tokio::test(flavor = "multi_thread", worker_threads = 2)]
 async fn queue_limit_cancel_and_pagination() {
     let s = TestServer::start_with(|c| c.max_queued = 2).await;
-    let running = s.submit(long(5.0)).await;
+    // About 1000 steps of 1024 particles (several seconds): the store's step moves with the
+    // 500 ms heartbeat, so the job is seen running about 0.5 s in, and `long(5.0)` (about 1 s)
+    // could complete before the cancel below.
+    let running = s
+        .submit(json!({"preset": "taylor-green", "params": {"resolution": 32, "end_decay": 5.0}}))
+        .await;
     s.wait_for(&running, Duration::from_secs(20), |j| {
         j["status"] == "running" && j["step"].as_u64() > Some(0)
     })
@@ -408,7 +413,7 @@ async fn queue_limit_cancel_and_pagination() {
         .await;
     assert_eq!(r.status, 200, "{}", r.text());
     assert_eq!(r.json()["status"], "cancelled");
-    // Cancel the running job: it stops within a step, well before its 500 steps.
+    // Cancel the running job: it stops within a step, well before step 500.
     let r = s
         .req("DELETE", &format!("/api/v1/jobs/{running}"), &[], b"")
         .await;
