@@ -199,6 +199,14 @@ fn presets() -> Vec<Preset> {
                     "initial_velocity": {"type": "taylor_green", "amplitude": a["amplitude"]},
                     "time": {"end": end, "cfl": 0.2, "dt_max": td / 100.0},
                     "output": {"interval": end / 10.0},
+                    // Lagrangian particles stretch along the hyperbolic points between the
+                    // vortices: without shifting the run diverged (energy guard) at t = 1.03-1.15
+                    // decay times at 24-48 across. Shifting 0.1 completes them (40 across, 2
+                    // decay times: decay rate +0.71 %; 24 across +13 %, its own dissipation); at
+                    // the default 40 across and 0.5 decay times it costs 0.1 % of decay rate
+                    // (+0.98 % against +0.88 %). Weaker shifting (0.02, 0.05) still diverged at
+                    // 24 or 40 across (issue #7 note, session 42).
+                    "scheme": {"shifting": 0.1},
                     "case": {"type": "taylor_green"}
                 })
             },

@@ -67,6 +67,25 @@ fn taylor_green_vortex_decays_at_the_exact_rate() {
 }
 
 #[test]
+fn taylor_green_vortex_past_one_decay_time() {
+    // Lagrangian particles stretch along the hyperbolic points between the vortices. Unshifted,
+    // the preset's run diverged (energy guard) at t = 1.03 decay times here (step 103 of 200; at
+    // 24 to 48 across at 1.03-1.15), and at 16 across the vortex died without a guard
+    // tripping (amplitude -98 % at 5 decay times). With the preset's shifting 0.1, measured at
+    // 40 across to 2 decay times: decay rate +0.71 %, amplitude -1.46 % (32 across: +3.3 %,
+    // -6.6 %; 24: +13.2 %, -24 %, shifting's own dissipation).
+    let (s, _, _) = run_scene(&preset(
+        "taylor-green",
+        &[("resolution", "40"), ("end_decay", "2")],
+    ));
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    let (r, a) = (error_of(&s, "decay_rate"), error_of(&s, "amplitude"));
+    eprintln!("taylor-green to 2 decay times: decay rate error {r:e}, amplitude error {a:e}");
+    assert!(r.abs() < 0.009, "decay rate error {r}");
+    assert!(a.abs() < 0.017, "amplitude error {a}");
+}
+
+#[test]
 fn viscous_forms_at_low_viscosity_and_small_steps() {
     // nu = 2e-3, 20 across, 260 steps to 0.02 decay times. The filtered (classic) form removes
     // the unresolved part of v every step: measured decay rate 58x the exact one. The
@@ -80,6 +99,9 @@ fn viscous_forms_at_low_viscosity_and_small_steps() {
                 ("end_decay", "0.02"),
                 ("time.dt_max", "0.0005"),
                 ("scheme.viscous", &format!("\"{form}\"")),
+                // The viscous forms alone: the preset's shifting (since session 42) adds its own
+                // dissipation, comparable to nu's here (incremental +4.1 % with it).
+                ("scheme.shifting", "0"),
             ],
         ));
         assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
