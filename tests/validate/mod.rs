@@ -193,6 +193,14 @@ fn merge_on_the_command_line(base: &Report, rerun: &Report, flag: &str) -> Repor
     Report::read(&out.join("report.json")).expect("merged report")
 }
 
+/// The static-drop case of a merged report.
+fn static_drop(r: &Report) -> &CaseReport {
+    r.cases
+        .iter()
+        .find(|c| c.id == "static-drop")
+        .expect("static-drop")
+}
+
 #[test]
 fn validate_merge_replaces_a_re_run_case_in_the_full_report() {
     // `meniscus validate --from report.json --merge rerun.json`: the re-run case replaces the
@@ -221,11 +229,7 @@ fn validate_merge_replaces_a_re_run_case_in_the_full_report() {
     );
     let r = merge_on_the_command_line(&base, &rerun, "--merge");
     assert_eq!(r.cases.len(), 2, "{:?}", r.case_ids());
-    let sd = r
-        .cases
-        .iter()
-        .find(|c| c.id == "static-drop")
-        .expect("static-drop");
+    let sd = static_drop(&r);
     assert!(sd.runs.iter().all(|x| x.status == "completed"));
     assert_eq!(sd.runs[2].error("pressure_jump"), Some(0.0013));
     assert!(r.cases.iter().any(|c| c.id == "square-drop"));
@@ -260,11 +264,7 @@ fn validate_merge_runs_replaces_only_the_re_run_resolutions() {
     );
     let r = merge_on_the_command_line(&base, &rerun, "--merge-runs");
     assert_eq!(r.cases.len(), 2, "{:?}", r.case_ids());
-    let sd = r
-        .cases
-        .iter()
-        .find(|c| c.id == "static-drop")
-        .expect("static-drop");
+    let sd = static_drop(&r);
     let res: Vec<f64> = sd.runs.iter().map(|x| x.resolution).collect();
     assert_eq!(res, [8.0, 10.0, 14.0, 20.0]);
     let errs: Vec<Option<f64>> = sd.runs.iter().map(|x| x.error("pressure_jump")).collect();
