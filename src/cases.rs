@@ -730,6 +730,13 @@ fn record_angle_error(sim: &mut Simulation, worse: f64) {
 /// it tends to the single-wall rise l_c sqrt(2 (1 - sin theta)), for l_c >> w to the arc's
 /// w (1 - sin theta) / (2 cos theta). Returns (l_c^2, depth), None without gravity along y.
 fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<(f64, f64)> {
+    let lc2 = capillary_length_sq(scene)?;
+    Some((lc2, gravity_depth(lc2.sqrt(), w, theta, 4000, 100)))
+}
+
+/// l_c^2 = sigma / (drho g) of a scene with gravity along -y and the heavier phase `phases[1]`;
+/// None otherwise.
+fn capillary_length_sq(scene: &crate::scene::Scene) -> Option<f64> {
     let g = scene.gravity_vector()?;
     let sigma = scene.sigma()?;
     let drho = scene.phases.get(1)?.density - scene.phases[0].density;
@@ -737,19 +744,23 @@ fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<
     if gy <= 0.0 || drho <= 0.0 || g[0] != 0.0 {
         return None;
     }
-    let lc2 = sigma / (drho * gy);
+    Some(sigma / (drho * gy))
+}
+
+/// The depth of [`container_gravity`] for capillary length `lc`, gap `w` and angle `theta`
+/// (rad), with `panels` Simpson panels and `iters` bisection steps on ln a.
+fn gravity_depth(lc: f64, w: f64, theta: f64, panels: usize, iters: usize) -> f64 {
     let psi_w = (0.5 * PI - theta).abs();
     if psi_w < 1e-12 {
-        return Some((lc2, 0.0));
+        return 0.0;
     }
     // Half-gap of the profile through mid-gap offset a. With u = sin(psi / 2) = (a / 2 l_c)
     // sinh(z) the integrand is smooth even as a -> 0 (a wide box, where it nears 1 / psi):
     //     w / 2 = l_c int_0^Z (1 - 2 u^2) / sqrt(1 - u^2) dz,  Z = asinh(2 l_c sin(psi_w / 2) / a)
-    // (Simpson, 4000 panels). It falls as a grows.
-    let lc = lc2.sqrt();
+    // (Simpson). It falls as a grows.
     let uw = (0.5 * psi_w).sin();
     let half = |a: f64| -> f64 {
-        let m = 4000;
+        let m = panels;
         let z_end = (2.0 * lc * uw / a).asinh();
         let hstep = z_end / m as f64;
         let f = |z: f64| {
@@ -763,7 +774,7 @@ fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<
         lc * s * hstep / 3.0
     };
     let (mut lo, mut hi) = ((1e-30 * lc).ln(), (1e6 * (lc + w)).ln());
-    for _ in 0..100 {
+    for _ in 0..iters {
         let mid = 0.5 * (lo + hi);
         if half(mid.exp()) > 0.5 * w {
             lo = mid;
@@ -772,8 +783,47 @@ fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<
         }
     }
     let a = (0.5 * (lo + hi)).exp();
-    let d = (a * a + 2.0 * lc2 * (1.0 - theta.sin())).sqrt() - a;
-    Some((lc2, theta.cos().signum() * d))
+    let d = (a * a + 2.0 * lc * lc * (1.0 - theta.sin())).sqrt() - a;
+    theta.cos().signum() * d
+}
+
+/// The wall angle (deg) whose exact profile under gravity ([`container_gravity`]) has depth
+/// `depth` in a gap `w`: the container's counterpart of the cap angle from the depth without
+/// gravity. The depth falls monotonically with theta; Illinois regula falsi on theta in
+/// [0.5, 179.5] deg, with a cheaper quadrature (800 panels, 60 bisection steps: the round trip
+/// theta -> depth -> theta within 1e-3 deg, unit test). None outside that range.
+fn gravity_angle(lc2: f64, w: f64, depth: f64) -> Option<f64> {
+    let lc = lc2.sqrt();
+    let f = |t: f64| gravity_depth(lc, w, t, 800, 60) - depth;
+    let (mut a, mut b) = (0.5f64.to_radians(), 179.5f64.to_radians());
+    let (mut fa, mut fb) = (f(a), f(b));
+    if !depth.is_finite() || fa < 0.0 || fb > 0.0 {
+        return None;
+    }
+    let mut side = 0;
+    for _ in 0..100 {
+        let c = (a * fb - b * fa) / (fb - fa);
+        let fc = f(c);
+        if fc.abs() < 1e-12 * lc || (b - a) < 1e-9 {
+            return Some(c.to_degrees());
+        }
+        if fc > 0.0 {
+            a = c;
+            fa = fc;
+            if side == 1 {
+                fb *= 0.5;
+            }
+            side = 1;
+        } else {
+            b = c;
+            fb = fc;
+            if side == -1 {
+                fa *= 0.5;
+            }
+            side = -1;
+        }
+    }
+    Some((0.5 * (a + b)).to_degrees())
 }
 
 /// +1 when the liquid (the phases other than `phases[0]`) lies on the low side of the
@@ -811,7 +861,8 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     let theta_deg = 0.5 * (angle_of_side(scene, 2 * axis) + angle_of_side(scene, 2 * axis + 1));
     let theta = theta_deg.to_radians();
     let mut depth = w * (1.0 - theta.sin()) / (2.0 * theta.cos());
-    if let Some((lc2, d_g)) = container_gravity(scene, w, theta) {
+    let gravity = container_gravity(scene, w, theta);
+    if let Some((lc2, d_g)) = gravity {
         depth = d_g;
         // A wide box: the rise at a single wall, l_c sqrt(2 (1 - sin theta)).
         cv.analytic.push(
@@ -835,10 +886,15 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
         cv.analytic
             .push("pressure_jump", 2.0 * sigma * theta.cos() / w);
     }
-    let (el, er) = (
-        get("contact_angle_left") - theta_deg,
-        get("contact_angle_right") - theta_deg,
-    );
+    // Under gravity the meniscus is no arc, so the one circle misreads its wall angles (Bond
+    // 64, 60 deg, W/dx 32: 70.5 deg where the local angles read 60.3 / 59.0): the errors then
+    // take the local angles, as the sessile drop's do.
+    let (al, ar) = if gravity.is_some() {
+        ("contact_angle_local_left", "contact_angle_local_right")
+    } else {
+        ("contact_angle_left", "contact_angle_right")
+    };
+    let (el, er) = (get(al) - theta_deg, get(ar) - theta_deg);
     cv.errors.push("contact_angle_left", el);
     cv.errors.push("contact_angle_right", er);
     // The angle of the cap of chord W through the middle and the interface's own wall points,
@@ -846,13 +902,20 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     // the meniscus is that cap, and it reads the exact arcs at 15 .. 165 deg within 0.5 deg
     // where the one circle reads 15 deg 1.4 deg high (test
     // contact_angles_and_depth_of_exact_container_arcs).
-    if scene.gravity_vector().is_none() {
-        cv.errors.push(
-            "contact_angle_depth",
-            get("contact_angle_height_width") - theta_deg,
-        );
-    }
+    // Under gravity the same reading through the exact profile: the wall angle whose profile
+    // in this gap has the measured depth.
+    let depth_angle = match gravity {
+        Some((lc2, _)) => gravity_angle(lc2, w, measured).unwrap_or(f64::NAN),
+        None => get("contact_angle_height_width"),
+    };
+    cv.errors
+        .push("contact_angle_depth", depth_angle - theta_deg);
     cv.errors.push("meniscus_depth", (measured - depth) / w);
+    // Under gravity the depth is the rise (or fall) at the walls, a few l_c wide whatever W:
+    // a fraction of W says little there, so it is also measured against itself.
+    if gravity.is_some() && depth != 0.0 {
+        cv.errors.push("meniscus_rise", measured / depth - 1.0);
+    }
     record_angle_error(sim, el.abs().max(er.abs()));
     cv
 }
@@ -890,6 +953,22 @@ mod tests {
                 }
             }
         }
+    }
+
+    #[test]
+    fn the_angle_of_a_depth_under_gravity_inverts_the_depth() {
+        for lc2 in [1.0f64, 0.01] {
+            for deg in [5.0f64, 30.0, 60.0, 89.0, 91.0, 120.0, 165.0] {
+                let (_, d) =
+                    container_gravity(&scene(lc2), 1.0, deg.to_radians()).expect("gravity");
+                let back = gravity_angle(lc2, 1.0, d).expect("an angle");
+                assert!((back - deg).abs() < 1e-3, "lc2 {lc2}, {deg} deg: {back}");
+            }
+        }
+        assert!(
+            gravity_angle(0.01, 1.0, 1.0).is_none(),
+            "a depth no angle gives"
+        );
     }
 
     #[test]

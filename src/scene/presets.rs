@@ -584,10 +584,11 @@ fn presets() -> Vec<Preset> {
             info: || {
                 PresetInfo {
                 name: "container",
-                description: "Liquid in the lower part of a box whose side walls impose theta: the meniscus becomes a circular arc (no gravity)",
+                description: "Liquid in the lower part of a box whose side walls impose theta: the meniscus becomes a circular arc (no gravity) or the first-integral profile (bond > 0)",
                 params: vec![
                     p("theta", 60.0, 1.0, 179.0, "contact angle of both side walls (deg, inside the liquid)"),
-                    p("width", 1.0, 1e-6, 1e3, "box width W (m); the box is 1.2 W tall"),
+                    p("width", 1.0, 1e-6, 1e3, "box width W (m)"),
+                    p("aspect", 1.2, 0.3, 4.0, "box height over its width W"),
                     p("fill", 0.45, 0.2, 0.6, "initial liquid level (fraction of the box height)"),
                     p("resolution", 24.0, 8.0, 400.0, "W / dx"),
                     p("sigma", 1.0, 1e-6, 1e3, "surface tension (N/m)"),
@@ -602,7 +603,7 @@ fn presets() -> Vec<Preset> {
             },
             build: |a| {
                 let w = a["width"];
-                let ly = 1.2 * w;
+                let ly = a["aspect"] * w;
                 let sigma = a["sigma"];
                 let t_ref = (a["viscosity_in"] * w / sigma)
                     .max((a["density_in"] * w.powi(3) / sigma).sqrt());

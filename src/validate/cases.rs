@@ -145,6 +145,12 @@ struct Plan {
     container: Vec<f64>,
     container_angles: Vec<f64>,
     container_end_times: f64,
+    /// The container under gravity (a wide box, W = 10 l_c): resolutions and angles.
+    container_gravity: Vec<f64>,
+    container_gravity_angles: Vec<f64>,
+    container_gravity_end_times: f64,
+    /// Sessile drops under gravity besides Bond 1: (Bond number, resolutions).
+    sessile_bonds: Vec<(f64, Vec<f64>)>,
 }
 
 fn build(plan: Plan) -> Vec<CaseSpec> {
@@ -294,52 +300,140 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             ));
         }
     }
-    v.push(CaseSpec {
-        id: "sessile-gravity".into(),
-        title: format!(
-            "Sessile drop, theta = 90 deg, Bond number 1 (gravity towards the wall), density ratio 10, {} reference times, the preset's contact-line force scheme: Young-Laplace shape of the same area",
-            plan.sessile_end_times
+    // Bond 1 (height and width), and the Bond sweep of #4 case 2 around it: a near-cap (0.1)
+    // and a puddle (10: height 2 l_c sin(theta / 2) within 2 %), at resolutions that give l_c
+    // 4 or more spacings where it matters, with the angles and the area.
+    let shape = vec![
+        metric(
+            "height",
+            Unit::Relative,
+            0.03,
+            "#4: height within 3 % of the Young-Laplace shape",
         ),
-        preset: "sessile-drop".into(),
-        params: params(&[
-            ("theta", json!(90)),
-            ("bond", json!(1)),
-            ("density_out", json!(0.1)),
-            ("end_times", json!(plan.sessile_end_times)),
-        ]),
-        resolution_name: "R0/dx".into(),
-        resolutions: plan.sessile.clone(),
-        metrics: vec![
-            metric("height", Unit::Relative, 0.03, "#4: height within 3 % of the Young-Laplace shape"),
-            metric("base_width", Unit::Relative, 0.03, "#4 (the height target applied to the width)"),
-        ],
-        record_angles: false,
-    });
-    for &theta in &plan.container_angles {
-        let (angle_target, angle_source) = angle_bound(theta);
+        metric(
+            "base_width",
+            Unit::Relative,
+            0.03,
+            "#4 (the height target applied to the width)",
+        ),
+    ];
+    let mut sweep = shape.clone();
+    sweep.push(metric(
+        "contact_angle",
+        Unit::Degrees,
+        2.0,
+        "#4: within 2 deg for 30..150",
+    ));
+    sweep.push(metric(
+        "liquid_area",
+        Unit::Relative,
+        0.01,
+        "#4: area conserved within 1 %",
+    ));
+    let bonds = std::iter::once((
+        "sessile-gravity".to_string(),
+        1.0,
+        plan.sessile.clone(),
+        "",
+        shape,
+    ))
+    .chain(plan.sessile_bonds.iter().map(|(bond, res)| {
+        (
+            format!("sessile-gravity-bond-{bond}"),
+            *bond,
+            res.clone(),
+            " (angles: the local ones at the contact lines)",
+            sweep.clone(),
+        )
+    }));
+    for (id, bond, resolutions, angles, metrics) in bonds {
         v.push(CaseSpec {
-            id: format!("container-{theta}"),
+            id,
             title: format!(
-                "Container, both side walls at {theta} deg, no gravity, {} reference times, the preset's scheme (contact-line force, checked re-initialisation): circular meniscus, depth W (1 - sin theta) / (2 cos theta)",
-                plan.container_end_times
+                "Sessile drop, theta = 90 deg, Bond number {bond} (gravity towards the wall), density ratio 10, {} reference times, the preset's contact-line force scheme: Young-Laplace shape of the same area{angles}",
+                plan.sessile_end_times
             ),
-            preset: "container".into(),
+            preset: "sessile-drop".into(),
             params: params(&[
-                ("theta", json!(theta)),
-                ("end_times", json!(plan.container_end_times)),
+                ("theta", json!(90)),
+                ("bond", json!(bond)),
+                ("density_out", json!(0.1)),
+                ("end_times", json!(plan.sessile_end_times)),
             ]),
-            resolution_name: "W/dx".into(),
-            resolutions: plan.container.clone(),
-            metrics: vec![
-                metric("meniscus_depth", Unit::BoxWidth, 0.01, "#4: meniscus depth within 0.01 W"),
-                metric("contact_angle", Unit::Degrees, angle_target, angle_source),
-                metric(
-                    "contact_angle_depth",
-                    Unit::Degrees,
-                    angle_target,
-                    "the same bound on the angle of the cap of chord W and the meniscus depth",
+            resolution_name: "R0/dx".into(),
+            resolutions,
+            metrics,
+            record_angles: false,
+        });
+    }
+    // Containers without gravity, then under gravity (a wide box: the rise at the walls).
+    let no_gravity = plan.container_angles.iter().map(|&t| (t, false));
+    let gravity = plan.container_gravity_angles.iter().map(|&t| (t, true));
+    for (theta, under_gravity) in no_gravity.chain(gravity) {
+        let (angle_target, angle_source) = angle_bound(theta);
+        let (id, title, p, resolutions, mut metrics, depth_angle) = if under_gravity {
+            (
+                format!("container-gravity-{theta}"),
+                format!(
+                    "Container under gravity, both side walls at {theta} deg, Bond 100 (W = 10 l_c), density ratio 10, a box 0.6 W tall half full, {} reference times, the preset's scheme: the rise at the walls of the exact first-integral profile (within 1.3 % of the single-wall l_c sqrt(2 (1 - sin theta))); angles: the local ones at the contact lines, and the one of the exact profile with the measured depth",
+                    plan.container_gravity_end_times
                 ),
-            ],
+                params(&[
+                    ("theta", json!(theta)),
+                    ("bond", json!(100)),
+                    ("density_out", json!(0.1)),
+                    ("aspect", json!(0.6)),
+                    ("fill", json!(0.5)),
+                    ("end_times", json!(plan.container_gravity_end_times)),
+                ]),
+                plan.container_gravity.clone(),
+                vec![metric(
+                    "meniscus_rise",
+                    Unit::Relative,
+                    0.05,
+                    "#4: the rise at the wall within 5 % (of the exact profile of the box, 1.3 % below the single wall's)",
+                )],
+                "the same bound on the wall angle whose exact profile has the measured depth",
+            )
+        } else {
+            (
+                format!("container-{theta}"),
+                format!(
+                    "Container, both side walls at {theta} deg, no gravity, {} reference times, the preset's scheme (contact-line force, checked re-initialisation): circular meniscus, depth W (1 - sin theta) / (2 cos theta)",
+                    plan.container_end_times
+                ),
+                params(&[
+                    ("theta", json!(theta)),
+                    ("end_times", json!(plan.container_end_times)),
+                ]),
+                plan.container.clone(),
+                Vec::new(),
+                "the same bound on the angle of the cap of chord W and the meniscus depth",
+            )
+        };
+        metrics.extend([
+            metric(
+                "meniscus_depth",
+                Unit::BoxWidth,
+                0.01,
+                "#4: meniscus depth within 0.01 W",
+            ),
+            metric("contact_angle", Unit::Degrees, angle_target, angle_source),
+            metric(
+                "contact_angle_depth",
+                Unit::Degrees,
+                angle_target,
+                depth_angle,
+            ),
+        ]);
+        v.push(CaseSpec {
+            id,
+            title,
+            preset: "container".into(),
+            params: p,
+            resolution_name: "W/dx".into(),
+            resolutions,
+            metrics,
             record_angles: false,
         });
     }
@@ -365,6 +459,14 @@ pub fn full_cases() -> Vec<CaseSpec> {
         // The preset's own end: the force scheme's meniscus is still relaxing at 6 (120 deg at
         // W/dx 20: +2.7 deg at 6, +0.8 at 20).
         container_end_times: 20.0,
+        // l_c = 4, 5, 6 spacings; the rise at the walls settles within one reference time.
+        container_gravity: vec![40.0, 50.0, 60.0],
+        container_gravity_angles: vec![30.0, 60.0, 120.0],
+        // At W/dx 40 the rise at 60 deg is within 2.8 % from 1.2 reference times on; at 120 deg
+        // it is +10 % at 2.4, +3.4 % at 4.8 and +1.5 % at 6.
+        container_gravity_end_times: 6.0,
+        // Bond 10: l_c = R0 / sqrt(10) is 3.8 / 4.4 / 5.1 spacings at R0/dx 12 / 14 / 16.
+        sessile_bonds: vec![(0.1, vec![8.0, 10.0, 12.0]), (10.0, vec![12.0, 14.0, 16.0])],
     })
 }
 
@@ -386,5 +488,9 @@ pub fn quick_cases() -> Vec<CaseSpec> {
         container: vec![16.0, 17.0, 18.0],
         container_angles: vec![60.0, 120.0],
         container_end_times: 2.0,
+        container_gravity: vec![30.0, 32.0, 34.0],
+        container_gravity_angles: vec![60.0],
+        container_gravity_end_times: 2.0,
+        sessile_bonds: Vec::new(),
     })
 }

@@ -370,24 +370,28 @@ impl Report {
     /// Merge re-runs by resolution: each case of `others` replaces, in the case of the same
     /// code and id, the runs at its resolutions (its title, setup and metrics replace the
     /// case's); the case's runs at other resolutions are kept, ascending, and the orders are
-    /// refitted (`merge_peers`). A case not in the report is added.
-    pub fn merge_runs(&mut self, mut others: Vec<Report>) {
-        for c in others.iter_mut().flat_map(|o| o.cases.iter_mut()) {
-            if let Some(old) = self
-                .cases
-                .iter_mut()
-                .find(|x| x.code == c.code && x.id == c.id)
-            {
-                let fresh: Vec<f64> = c.runs.iter().map(|r| r.resolution).collect();
-                c.runs.extend(
-                    old.runs
-                        .drain(..)
-                        .filter(|r| !fresh.contains(&r.resolution)),
-                );
-                c.runs.sort_by(|a, b| a.resolution.total_cmp(&b.resolution));
+    /// refitted (`merge_peers`). A case not in the report is added. The reports are merged one
+    /// after the other, so a case split over several of them (runs at different resolutions)
+    /// keeps every run, the later report winning at a resolution both hold.
+    pub fn merge_runs(&mut self, others: Vec<Report>) {
+        for mut other in others {
+            for c in other.cases.iter_mut() {
+                if let Some(old) = self
+                    .cases
+                    .iter_mut()
+                    .find(|x| x.code == c.code && x.id == c.id)
+                {
+                    let fresh: Vec<f64> = c.runs.iter().map(|r| r.resolution).collect();
+                    c.runs.extend(
+                        old.runs
+                            .drain(..)
+                            .filter(|r| !fresh.contains(&r.resolution)),
+                    );
+                    c.runs.sort_by(|a, b| a.resolution.total_cmp(&b.resolution));
+                }
             }
+            self.merge_peers(vec![other]);
         }
-        self.merge_peers(others);
     }
 
     /// Order the cases as `ids` lists them (unknown ids last, in their order), ours before

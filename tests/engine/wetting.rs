@@ -291,6 +291,57 @@ fn container_meniscus_at_60_degrees_settles() {
     assert_eq!(codes, ["not_settled"], "{:?}", s.warnings);
 }
 
+#[test]
+fn container_meniscus_rises_at_the_walls_under_gravity() {
+    // Target (#4): the rise at the wall within 5 % of l_c sqrt(2 (1 - sin theta)) in a wide
+    // box. Bond 100 (W = 10 l_c), density ratio 10, 60 deg, W/dx 40 (l_c = 4 spacings), 2
+    // reference times: measured +2.66 % of the exact profile of this gap (the single-wall rise
+    // is 1.27 % above it), local angles +1.17 / +0.29 deg; at 6 reference times +2.0 % (the
+    // validation cases container-gravity-*).
+    use meniscus::engine::run::Status;
+    let (s, _, _) = run_scene(&super::support::preset(
+        "container",
+        &[
+            ("theta", "60"),
+            ("bond", "100"),
+            ("density_out", "0.1"),
+            ("aspect", "0.6"),
+            ("fill", "0.5"),
+            ("resolution", "40"),
+            ("end_times", "2"),
+        ],
+    ));
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    eprintln!(
+        "container under gravity: {:?}",
+        s.errors.as_ref().map(|e| &e.values)
+    );
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("meniscus_rise", 0.035),
+            ("meniscus_depth", 0.002),
+            ("contact_angle_left", 1.5),
+            ("contact_angle_right", 1.0),
+            ("contact_angle_depth", 1.2),
+        ],
+    );
+    // The exact answer itself: the profile of a gap of 10 l_c rises 1.27 % less than at a
+    // single wall (cases::container_gravity; its limits are unit-tested).
+    let analytic = |k: &str| {
+        s.analytic
+            .as_ref()
+            .and_then(|a| a.get(k))
+            .unwrap_or(f64::NAN)
+    };
+    let (depth, wide) = (
+        analytic("meniscus_depth"),
+        analytic("meniscus_rise_wide_box"),
+    );
+    assert!((depth / wide - 0.9873).abs() < 5e-4, "{depth} / {wide}");
+}
+
 /// phi of a container meniscus: the signed distance to the circle of radius r about c, the
 /// liquid below its lower arc and the centre's height (concave), or inside the circle and
 /// below the centre (convex).
@@ -400,6 +451,151 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
         assert!(
             (cap - theta_deg).abs() < tol_cap,
             "{theta_deg}: depth angle {cap}"
+        );
+    }
+}
+
+/// The exact meniscus under gravity in a gap `w` (CASES.md's 2D first integral, the form of
+/// cases::container_gravity): with u = sin(psi / 2) = (a / 2 l_c) sinh z, the half-profile from
+/// mid-gap is x(z) = l_c int_0^z (1 - 2 u^2) / sqrt(1 - u^2) dz and rises sqrt(a^2 + 4 l_c^2
+/// u^2) - a, the mid-gap offset a found by bisection so that x reaches w / 2 at psi_w =
+/// |90 deg - theta|. Returns points (distance from mid-gap, rise), dense along the curve.
+fn exact_gravity_profile(lc: f64, w: f64, theta: f64) -> Vec<[f64; 2]> {
+    let uw = (0.5 * (0.5 * std::f64::consts::PI - theta).abs()).sin();
+    let profile = |a: f64, m: usize| -> Vec<[f64; 2]> {
+        let z_end = (2.0 * lc * uw / a).asinh();
+        let dz = z_end / m as f64;
+        let f = |z: f64| {
+            let u = (a / (2.0 * lc) * z.sinh()).min(uw);
+            (1.0 - 2.0 * u * u) / (1.0 - u * u).sqrt()
+        };
+        let mut pts = vec![[0.0, 0.0]];
+        let mut x = 0.0;
+        for k in 0..m {
+            let (z0, z1) = (k as f64 * dz, (k + 1) as f64 * dz);
+            x += lc * dz / 6.0 * (f(z0) + 4.0 * f(0.5 * (z0 + z1)) + f(z1));
+            let u = (a / (2.0 * lc) * z1.sinh()).min(uw);
+            pts.push([x, (a * a + 4.0 * lc * lc * u * u).sqrt() - a]);
+        }
+        pts
+    };
+    let (mut lo, mut hi) = ((1e-30 * lc).ln(), (1e6 * (lc + w)).ln());
+    for _ in 0..100 {
+        let mid = 0.5 * (lo + hi);
+        let end = profile(mid.exp(), 400).last().map_or(0.0, |p| p[0]);
+        if end > 0.5 * w {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let pts = profile((0.5 * (lo + hi)).exp(), 20_000);
+    // Resample by arc length (the z steps crowd where the profile is flat).
+    let mut out = vec![pts[0]];
+    for p in &pts[1..] {
+        let q = out[out.len() - 1];
+        if ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() > 1e-4 * w {
+            out.push(*p);
+        }
+    }
+    out
+}
+
+#[test]
+fn local_angles_and_rise_of_exact_menisci_under_gravity() {
+    // The exact profile under gravity (Bond 100, W = 10 l_c, the validation cases'
+    // container-gravity-* scene at W/dx 40: l_c = 4 spacings) set as phi before any dynamics:
+    // what the local angles and the rise read on the answer itself. Measured (local angles
+    // deg, rise, depth angle deg): 30: 43.78 / 44.10, -9.71 %, +6.30; 60: 65.80 / 65.81,
+    // -3.81 %, +1.17; 120: 114.05 / 114.12, -4.72 %, -1.45. The contact heights come from a
+    // circle through the crossings within 2 h of the wall, where the curvature falls from
+    // rise / l_c^2 at the wall (a radius of 4 spacings at 30 deg) to a fifth of it: the circle is
+    // too flat, so the contact heights read low and the local angles too open. The bounds hold
+    // that bias where it is today (issue #4: a fit of the exact profile family is the cure).
+    use meniscus::engine::diagnostics::record;
+    for (theta_deg, tol_local, tol_rise, tol_depth_angle) in [
+        (30.0f64, 14.3, 0.100, 6.5),
+        (60.0, 6.0, 0.040, 1.4),
+        (120.0, 6.1, 0.050, 1.7),
+    ] {
+        let scene = super::support::preset(
+            "container",
+            &[
+                ("theta", &theta_deg.to_string()),
+                ("bond", "100"),
+                ("density_out", "0.1"),
+                ("aspect", "0.6"),
+                ("fill", "0.5"),
+                ("resolution", "40"),
+            ],
+        );
+        let mut sim = meniscus::engine::simulation::Simulation::new(&scene).expect("scene");
+        let theta = theta_deg.to_radians();
+        let s = theta.cos().signum();
+        let half = exact_gravity_profile(0.1, 1.0, theta);
+        // The curve across the gap, mid-gap level 0.28 W; liquid (phi > 0) below it.
+        let level = 0.28;
+        let mut curve: Vec<[f64; 2]> = half
+            .iter()
+            .rev()
+            .map(|p| [0.5 - p[0], level + s * p[1]])
+            .collect();
+        curve.extend(half.iter().skip(1).map(|p| [0.5 + p[0], level + s * p[1]]));
+        let height_at = |x: f64| -> f64 {
+            let k = curve
+                .partition_point(|p| p[0] < x)
+                .clamp(1, curve.len() - 1);
+            let (a, b) = (curve[k - 1], curve[k]);
+            a[1] + (b[1] - a[1]) * (x - a[0]) / (b[0] - a[0]).max(1e-300)
+        };
+        for i in 0..sim.parts.len() {
+            let x = sim.parts.x[i];
+            let d = curve
+                .iter()
+                .map(|p| (p[0] - x[0]).powi(2) + (p[1] - x[1]).powi(2))
+                .fold(f64::INFINITY, f64::min)
+                .sqrt();
+            let phi = if x[1] < height_at(x[0].clamp(0.0, 1.0)) {
+                d
+            } else {
+                -d
+            };
+            sim.parts.phi[i] = phi;
+            if i >= sim.parts.n_wall {
+                sim.parts.phase[i] = u8::from(phi > 0.0);
+            }
+        }
+        let (rec, cv) = record(&mut sim);
+        let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
+        let e = |k: &str| cv.errors.get(k).unwrap_or(f64::NAN);
+        eprintln!(
+            "gravity meniscus {theta_deg}: local {:.3} / {:.3}, rise {:+.4}, depth angle {:+.3}, contact {:.5} / {:.5} (exact {:.5})",
+            g("contact_angle_local_left"),
+            g("contact_angle_local_right"),
+            e("meniscus_rise"),
+            e("contact_angle_depth"),
+            g("contact_local_left"),
+            g("contact_local_right"),
+            level + s * half[half.len() - 1][1],
+        );
+        for k in ["contact_angle_local_left", "contact_angle_local_right"] {
+            assert!(
+                (g(k) - theta_deg).abs() < tol_local,
+                "{theta_deg}: {k} {}",
+                g(k)
+            );
+        }
+        assert!(
+            e("meniscus_rise").abs() < tol_rise,
+            "{theta_deg}: rise {}",
+            e("meniscus_rise")
+        );
+        // The depth angle reads the rise through the exact profile, so it errs by the rise's
+        // error over d(rise)/d(theta): 1 deg is 1.5 % of the rise at 30 deg, 3.3 % at 60.
+        assert!(
+            e("contact_angle_depth").abs() < tol_depth_angle,
+            "{theta_deg}: {}",
+            e("contact_angle_depth")
         );
     }
 }

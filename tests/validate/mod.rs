@@ -280,6 +280,63 @@ fn validate_merge_runs_replaces_only_the_re_run_resolutions() {
 }
 
 #[test]
+fn validate_merge_runs_keeps_a_case_split_over_two_files() {
+    // One case run at two resolutions in one file and a third in another (two processes, one
+    // per core): merged into a report that lacks it, and into one that holds it, every run is
+    // kept; where both files hold a resolution, the later file's run wins.
+    let s = spec("square-drop", Unit::Relative, 0.01);
+    let file = |runs: Vec<RunReport>| {
+        Report::new(vec![CaseReport::new(&s, "meniscus", runs)], false, 1, 1.0)
+    };
+    let first = file(vec![
+        run(4.0, Some(0.02), "completed", 0.01),
+        run(5.0, Some(0.01), "completed", 0.01),
+    ]);
+    let second = file(vec![
+        run(5.0, Some(0.009), "completed", 0.01),
+        run(6.0, Some(0.005), "completed", 0.01),
+    ]);
+    let errors = |r: &Report| -> Vec<(f64, Option<f64>)> {
+        let c = r
+            .cases
+            .iter()
+            .find(|c| c.id == "square-drop")
+            .expect("square-drop");
+        c.runs
+            .iter()
+            .map(|x| (x.resolution, x.error("pressure_jump")))
+            .collect()
+    };
+    let mut base = synthetic_report();
+    base.merge_runs(vec![first.clone(), second.clone()]);
+    assert_eq!(
+        errors(&base),
+        [(4.0, Some(0.02)), (5.0, Some(0.009)), (6.0, Some(0.005))]
+    );
+    assert_eq!(static_drop(&base).runs.len(), 3, "the other case untouched");
+    // Into a report that already holds the case at 3 and 4: 3 kept, 4 and 5 replaced.
+    let mut base = synthetic_report();
+    base.cases.push(CaseReport::new(
+        &s,
+        "meniscus",
+        vec![
+            run(3.0, Some(0.04), "completed", 0.01),
+            run(4.0, Some(0.03), "completed", 0.01),
+        ],
+    ));
+    base.merge_runs(vec![first, second]);
+    assert_eq!(
+        errors(&base),
+        [
+            (3.0, Some(0.04)),
+            (4.0, Some(0.02)),
+            (5.0, Some(0.009)),
+            (6.0, Some(0.005))
+        ]
+    );
+}
+
+#[test]
 fn side_by_side_states_noise_cost_and_peer_angle_histories() {
     let mut r = synthetic_report();
     // A noisy peer (two schemes as two codes): the best error is within its noise.
