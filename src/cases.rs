@@ -754,19 +754,30 @@ fn gravity_depth(lc: f64, w: f64, theta: f64, panels: usize, iters: usize) -> f6
     if psi_w < 1e-12 {
         return 0.0;
     }
-    // Half-gap of the profile through mid-gap offset a. With u = sin(psi / 2) = (a / 2 l_c)
-    // sinh(z) the integrand is smooth even as a -> 0 (a wide box, where it nears 1 / psi):
-    //     w / 2 = l_c int_0^Z (1 - 2 u^2) / sqrt(1 - u^2) dz,  Z = asinh(2 l_c sin(psi_w / 2) / a)
-    // (Simpson). It falls as a grows.
+    let a = mid_gap_offset(lc, w, psi_w, panels, iters);
+    let d = (a * a + 2.0 * lc * lc * (1.0 - theta.sin())).sqrt() - a;
+    theta.cos().signum() * d
+}
+
+/// The integrand of the half-gap in z, with u = sin(psi / 2) = (a / 2 l_c) sinh(z) capped at
+/// the wall's u_w: (1 - 2 u^2) / sqrt(1 - u^2), and that u.
+fn half_gap_integrand(lc: f64, a: f64, uw: f64, z: f64) -> (f64, f64) {
+    let u = (a / (2.0 * lc) * z.sinh()).min(uw);
+    ((1.0 - 2.0 * u * u) / (1.0 - u * u).sqrt(), u)
+}
+
+/// The mid-gap offset a of [`container_gravity`]'s profile that meets the walls of a gap `w`
+/// at inclination `psi_w`. With u = sin(psi / 2) = (a / 2 l_c) sinh(z) the half-gap integrand
+/// is smooth even as a -> 0 (a wide box, where it nears 1 / psi):
+///     w / 2 = l_c int_0^Z (1 - 2 u^2) / sqrt(1 - u^2) dz,  Z = asinh(2 l_c sin(psi_w / 2) / a)
+/// (Simpson, `panels`); it falls as a grows, so `iters` bisection steps on ln a find it.
+fn mid_gap_offset(lc: f64, w: f64, psi_w: f64, panels: usize, iters: usize) -> f64 {
     let uw = (0.5 * psi_w).sin();
     let half = |a: f64| -> f64 {
         let m = panels;
         let z_end = (2.0 * lc * uw / a).asinh();
         let hstep = z_end / m as f64;
-        let f = |z: f64| {
-            let u = (a / (2.0 * lc) * z.sinh()).min(uw);
-            (1.0 - 2.0 * u * u) / (1.0 - u * u).sqrt()
-        };
+        let f = |z: f64| half_gap_integrand(lc, a, uw, z).0;
         let mut s = f(0.0) + f(z_end);
         for k in 1..m {
             s += f(k as f64 * hstep) * if k % 2 == 1 { 4.0 } else { 2.0 };
@@ -782,9 +793,89 @@ fn gravity_depth(lc: f64, w: f64, theta: f64, panels: usize, iters: usize) -> f6
             hi = mid;
         }
     }
-    let a = (0.5 * (lo + hi)).exp();
-    let d = (a * a + 2.0 * lc * lc * (1.0 - theta.sin())).sqrt() - a;
-    theta.cos().signum() * d
+    (0.5 * (lo + hi)).exp()
+}
+
+/// The exact profile of [`container_gravity`] from mid-gap to a wall, `samples` + 1 points
+/// (distance from mid-gap, height over mid-gap: up towards the wall for theta < 90 deg),
+/// uniform in z (nearly so in the distance), rescaled to end at w / 2 exactly.
+fn gravity_profile(lc: f64, w: f64, theta: f64, samples: usize) -> Vec<[f64; 2]> {
+    let psi_w = (0.5 * PI - theta).abs();
+    if psi_w < 1e-9 {
+        return vec![[0.0, 0.0], [0.5 * w, 0.0]];
+    }
+    let uw = (0.5 * psi_w).sin();
+    let a = mid_gap_offset(lc, w, psi_w, 200, 45);
+    let sign = theta.cos().signum();
+    let z_end = (2.0 * lc * uw / a).asinh();
+    let dz = z_end / samples as f64;
+    let mut pts = Vec::with_capacity(samples + 1);
+    pts.push([0.0, 0.0]);
+    let mut x = 0.0;
+    for k in 0..samples {
+        let (z0, z1) = (k as f64 * dz, (k + 1) as f64 * dz);
+        let f = |z: f64| half_gap_integrand(lc, a, uw, z).0;
+        x += lc * dz / 6.0 * (f(z0) + 4.0 * f(0.5 * (z0 + z1)) + f(z1));
+        let u = half_gap_integrand(lc, a, uw, z1).1;
+        pts.push([x, sign * ((a * a + 4.0 * lc * lc * u * u).sqrt() - a)]);
+    }
+    let scale = 0.5 * w / x;
+    for p in &mut pts {
+        p[0] *= scale;
+    }
+    pts
+}
+
+/// Drop-shape analysis of one half of a meniscus under gravity: the angle theta (deg) and
+/// mid-gap level of the exact profile ([`gravity_profile`]) that fits interface points `pts`
+/// best (least squares in height; the level is the mean residual), `xc` the mid-gap
+/// abscissa. A scan of theta at 4 deg and a golden-section search about its best; None with
+/// fewer than 5 points. The family is the exact answer's, as a circle is without gravity.
+fn fit_gravity_profile(lc: f64, w: f64, xc: f64, pts: &[[f64; 2]]) -> Option<(f64, f64)> {
+    if pts.len() < 5 {
+        return None;
+    }
+    let fit = |deg: f64| -> (f64, f64) {
+        let prof = gravity_profile(lc, w, deg.to_radians(), 400);
+        let res: Vec<f64> = pts
+            .iter()
+            .map(|p| {
+                let s = (p[0] - xc).abs().min(0.5 * w);
+                let k = prof.partition_point(|q| q[0] < s).clamp(1, prof.len() - 1);
+                let (a, b) = (prof[k - 1], prof[k]);
+                let t = (s - a[0]) / (b[0] - a[0]).max(1e-300);
+                p[1] - (a[1] + t * (b[1] - a[1]))
+            })
+            .collect();
+        let level = res.iter().sum::<f64>() / res.len() as f64;
+        let cost = res.iter().map(|r| (r - level).powi(2)).sum::<f64>();
+        (cost, level)
+    };
+    let (mut best, mut best_cost) = (1.0, f64::INFINITY);
+    for k in 0..45 {
+        let deg = 1.0 + 4.0 * k as f64;
+        let c = fit(deg).0;
+        if c < best_cost {
+            (best, best_cost) = (deg, c);
+        }
+    }
+    let g = 0.5 * (5f64.sqrt() - 1.0);
+    let (mut a, mut b) = ((best - 4.0).max(0.5), (best + 4.0).min(179.5));
+    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
+    let (mut fc, mut fd) = (fit(c).0, fit(d).0);
+    for _ in 0..30 {
+        if fc < fd {
+            (b, d, fd) = (d, c, fc);
+            c = b - g * (b - a);
+            fc = fit(c).0;
+        } else {
+            (a, c, fc) = (c, d, fd);
+            d = a + g * (b - a);
+            fd = fit(d).0;
+        }
+    }
+    let deg = 0.5 * (a + b);
+    Some((deg, fit(deg).1))
 }
 
 /// The wall angle (deg) whose exact profile under gravity ([`container_gravity`]) has depth
@@ -826,6 +917,31 @@ fn gravity_angle(lc2: f64, w: f64, depth: f64) -> Option<f64> {
     Some((0.5 * (a + b)).to_degrees())
 }
 
+/// Drop-shape analysis of a container meniscus under gravity along -y between the walls
+/// x_min and x_max, the liquid below: [`fit_gravity_profile`] on the interface's zero crossings
+/// of each half of the gap, (theta deg, level) for the left and the right half. None without
+/// that setting or with too few crossings.
+fn gravity_fit(sim: &mut Simulation, r: &Record) -> Option<[(f64, f64); 2]> {
+    if r.get("contact_wall").unwrap_or(f64::NAN) == 2.0 {
+        return None;
+    }
+    let lc = capillary_length_sq(sim.scene())?.sqrt();
+    if liquid_below(sim, 1) < 0.0 {
+        return None;
+    }
+    let d = sim.domain;
+    let (w, xc) = (d.max[0] - d.min[0], 0.5 * (d.min[0] + d.max[0]));
+    let pts: Vec<[f64; 2]> = crate::engine::diagnostics::zero_crossings(sim)
+        .into_iter()
+        .filter(|p| p[0] > d.min[0] && p[0] < d.max[0])
+        .collect();
+    let (left, right): (Vec<[f64; 2]>, Vec<[f64; 2]>) = pts.iter().partition(|p| p[0] < xc);
+    Some([
+        fit_gravity_profile(lc, w, xc, &left)?,
+        fit_gravity_profile(lc, w, xc, &right)?,
+    ])
+}
+
 /// +1 when the liquid (the phases other than `phases[0]`) lies on the low side of the
 /// background along `axis` (their mean coordinates compared), -1 when on the high side.
 fn liquid_below(sim: &Simulation, axis: usize) -> f64 {
@@ -849,6 +965,7 @@ fn liquid_below(sim: &Simulation, axis: usize) -> f64 {
 /// diagnostics read (x_min and x_max, or y_min and y_max); the depth is measured from the
 /// liquid towards the other phase.
 pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
+    let fitted = gravity_fit(sim, r);
     let scene = sim.scene();
     // Without gravity the meniscus is an arc, under gravity the first-integral profile.
     let d = sim.domain;
@@ -889,12 +1006,39 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     // Under gravity the meniscus is no arc, so the one circle misreads its wall angles (Bond
     // 64, 60 deg, W/dx 32: 70.5 deg where the local angles read 60.3 / 59.0): the errors then
     // take the local angles, as the sessile drop's do.
-    let (al, ar) = if gravity.is_some() {
-        ("contact_angle_local_left", "contact_angle_local_right")
-    } else {
-        ("contact_angle_left", "contact_angle_right")
+    // With the exact profile fitted to each half (drop-shape analysis), its angles are the
+    // errors, and the local angles are reported beside them.
+    let (el, er) = match (&gravity, fitted) {
+        (Some((lc2, _)), Some([(tl, _), (tr, _)])) => {
+            let lc = lc2.sqrt();
+            let fit_depth = 0.5
+                * (gravity_depth(lc, w, tl.to_radians(), 4000, 100)
+                    + gravity_depth(lc, w, tr.to_radians(), 4000, 100));
+            cv.measured.push("contact_angle_profile_left", tl);
+            cv.measured.push("contact_angle_profile_right", tr);
+            cv.measured.push("meniscus_depth_profile", fit_depth);
+            if depth != 0.0 {
+                cv.errors.push("meniscus_rise", fit_depth / depth - 1.0);
+            }
+            cv.errors.push(
+                "contact_angle_local_left",
+                get("contact_angle_local_left") - theta_deg,
+            );
+            cv.errors.push(
+                "contact_angle_local_right",
+                get("contact_angle_local_right") - theta_deg,
+            );
+            (tl - theta_deg, tr - theta_deg)
+        }
+        (Some(_), None) => (
+            get("contact_angle_local_left") - theta_deg,
+            get("contact_angle_local_right") - theta_deg,
+        ),
+        (None, _) => (
+            get("contact_angle_left") - theta_deg,
+            get("contact_angle_right") - theta_deg,
+        ),
     };
-    let (el, er) = (get(al) - theta_deg, get(ar) - theta_deg);
     cv.errors.push("contact_angle_left", el);
     cv.errors.push("contact_angle_right", er);
     // The angle of the cap of chord W through the middle and the interface's own wall points,
@@ -912,9 +1056,16 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
         .push("contact_angle_depth", depth_angle - theta_deg);
     cv.errors.push("meniscus_depth", (measured - depth) / w);
     // Under gravity the depth is the rise (or fall) at the walls, a few l_c wide whatever W:
-    // a fraction of W says little there, so it is also measured against itself.
+    // a fraction of W says little there, so it is also measured against itself, through the
+    // fitted profile (above) and through the contact heights read at the walls. The latter
+    // are biased low where the curvature changes fast along the wall's 2 h (test
+    // local_angles_and_rise_of_exact_menisci_under_gravity).
     if gravity.is_some() && depth != 0.0 {
-        cv.errors.push("meniscus_rise", measured / depth - 1.0);
+        cv.errors
+            .push("meniscus_rise_direct", measured / depth - 1.0);
+        if fitted.is_none() {
+            cv.errors.push("meniscus_rise", measured / depth - 1.0);
+        }
     }
     record_angle_error(sim, el.abs().max(er.abs()));
     cv

@@ -375,7 +375,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             (
                 format!("container-gravity-{theta}"),
                 format!(
-                    "Container under gravity, both side walls at {theta} deg, Bond 100 (W = 10 l_c), density ratio 10, a box 0.6 W tall half full, {} reference times, the preset's scheme: the rise at the walls of the exact first-integral profile (within 1.3 % of the single-wall l_c sqrt(2 (1 - sin theta))); angles: the local ones at the contact lines, and the one of the exact profile with the measured depth",
+                    "Container under gravity, both side walls at {theta} deg, Bond 100 (W = 10 l_c), density ratio 10, a box 0.6 W tall half full, {} reference times, the preset's scheme: the exact first-integral profile of the gap (its rise at the walls 1.3 % below the single-wall l_c sqrt(2 (1 - sin theta))) fitted to each half of the interface (drop-shape analysis): its angles and rise; the depth and its angle (the exact profile's with that depth) from the contact heights read at the walls",
                     plan.container_gravity_end_times
                 ),
                 params(&[
@@ -391,7 +391,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
                     "meniscus_rise",
                     Unit::Relative,
                     0.05,
-                    "#4: the rise at the wall within 5 % (of the exact profile of the box, 1.3 % below the single wall's)",
+                    "#4: the rise at the wall within 5 % (the fitted profile's, against the exact profile of the box, 1.3 % below the single wall's)",
                 )],
                 "the same bound on the wall angle whose exact profile has the measured depth",
             )

@@ -295,9 +295,12 @@ fn container_meniscus_at_60_degrees_settles() {
 fn container_meniscus_rises_at_the_walls_under_gravity() {
     // Target (#4): the rise at the wall within 5 % of l_c sqrt(2 (1 - sin theta)) in a wide
     // box. Bond 100 (W = 10 l_c), density ratio 10, 60 deg, W/dx 40 (l_c = 4 spacings), 2
-    // reference times: measured +2.66 % of the exact profile of this gap (the single-wall rise
-    // is 1.27 % above it), local angles +1.17 / +0.29 deg; at 6 reference times +2.0 % (the
-    // validation cases container-gravity-*).
+    // reference times. Measured through the exact profile fitted to each half (drop-shape
+    // analysis, which reads the exact profile within 0.45 % and 0.37 deg: the test below):
+    // rise +7.12 % of the exact profile of this gap (the single-wall rise is 1.27 % above
+    // it; the 5 % target is missed at this resolution), fitted angles -2.38 / -2.00 deg;
+    // through the contact heights read at the walls (biased low) +2.66 %, local angles +1.17 /
+    // +0.29 deg.
     use meniscus::engine::run::Status;
     let (s, _, _) = run_scene(&super::support::preset(
         "container",
@@ -320,10 +323,13 @@ fn container_meniscus_rises_at_the_walls_under_gravity() {
     super::support::assert_errors_within(
         &s,
         &[
-            ("meniscus_rise", 0.035),
+            ("meniscus_rise", 0.075),
+            ("contact_angle_left", 2.5),
+            ("contact_angle_right", 2.1),
+            ("meniscus_rise_direct", 0.035),
             ("meniscus_depth", 0.002),
-            ("contact_angle_left", 1.5),
-            ("contact_angle_right", 1.0),
+            ("contact_angle_local_left", 1.5),
+            ("contact_angle_local_right", 1.0),
             ("contact_angle_depth", 1.2),
         ],
     );
@@ -505,13 +511,16 @@ fn exact_gravity_profile(lc: f64, w: f64, theta: f64) -> Vec<[f64; 2]> {
 fn local_angles_and_rise_of_exact_menisci_under_gravity() {
     // The exact profile under gravity (Bond 100, W = 10 l_c, the validation cases'
     // container-gravity-* scene at W/dx 40: l_c = 4 spacings) set as phi before any dynamics:
-    // what the local angles and the rise read on the answer itself. Measured (local angles
-    // deg, rise, depth angle deg): 30: 43.78 / 44.10, -9.71 %, +6.30; 60: 65.80 / 65.81,
-    // -3.81 %, +1.17; 120: 114.05 / 114.12, -4.72 %, -1.45. The contact heights come from a
-    // circle through the crossings within 2 h of the wall, where the curvature falls from
-    // rise / l_c^2 at the wall (a radius of 4 spacings at 30 deg) to a fifth of it: the circle is
-    // too flat, so the contact heights read low and the local angles too open. The bounds hold
-    // that bias where it is today (issue #4: a fit of the exact profile family is the cure).
+    // what the measurements read on the answer itself. The exact profile family fitted to
+    // each half (drop-shape analysis, the case's angles and rise under gravity): angles
+    // -0.22 / -0.37, -0.13 / -0.13, +0.04 / +0.09 deg, rise +0.45 / +0.44 / +0.22 % at 30 /
+    // 60 / 120 deg. The contact heights read at the walls and the local angles (the
+    // diagnostics' own, `meniscus_rise_direct`): local 43.78 / 44.10, 65.80 / 65.81,
+    // 114.05 / 114.12 deg, rise -9.71 / -3.81 / -4.72 %, the depth's angle +6.30 / +1.17 /
+    // -1.45 deg: they come from a circle through the crossings within 2 h of the wall, where
+    // the curvature falls from rise / l_c^2 at the wall (a radius of 4 spacings at 30 deg) to a
+    // fifth of it, so the circle is too flat, the contact heights read low and the local
+    // angles too open. The bounds hold both where they are today.
     use meniscus::engine::diagnostics::record;
     for (theta_deg, tol_local, tol_rise, tol_depth_angle) in [
         (30.0f64, 14.3, 0.100, 6.5),
@@ -569,10 +578,13 @@ fn local_angles_and_rise_of_exact_menisci_under_gravity() {
         let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
         let e = |k: &str| cv.errors.get(k).unwrap_or(f64::NAN);
         eprintln!(
-            "gravity meniscus {theta_deg}: local {:.3} / {:.3}, rise {:+.4}, depth angle {:+.3}, contact {:.5} / {:.5} (exact {:.5})",
+            "gravity meniscus {theta_deg}: fitted {:+.3} / {:+.3}, rise {:+.5}; local {:.3} / {:.3}, rise {:+.4}, depth angle {:+.3}, contact {:.5} / {:.5} (exact {:.5})",
+            e("contact_angle_left"),
+            e("contact_angle_right"),
+            e("meniscus_rise"),
             g("contact_angle_local_left"),
             g("contact_angle_local_right"),
-            e("meniscus_rise"),
+            e("meniscus_rise_direct"),
             e("contact_angle_depth"),
             g("contact_local_left"),
             g("contact_local_right"),
@@ -586,10 +598,19 @@ fn local_angles_and_rise_of_exact_menisci_under_gravity() {
             );
         }
         assert!(
-            e("meniscus_rise").abs() < tol_rise,
-            "{theta_deg}: rise {}",
+            e("meniscus_rise_direct").abs() < tol_rise,
+            "{theta_deg}: rise at the walls {}",
+            e("meniscus_rise_direct")
+        );
+        // The fitted profile: the answer within 0.5 % and 0.4 deg.
+        assert!(
+            e("meniscus_rise").abs() < 0.005,
+            "{theta_deg}: fitted rise {}",
             e("meniscus_rise")
         );
+        for k in ["contact_angle_left", "contact_angle_right"] {
+            assert!(e(k).abs() < 0.4, "{theta_deg}: fitted {k} {}", e(k));
+        }
         // The depth angle reads the rise through the exact profile, so it errs by the rise's
         // error over d(rise)/d(theta): 1 deg is 1.5 % of the rise at 30 deg, 3.3 % at 60.
         assert!(
