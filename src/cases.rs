@@ -798,8 +798,9 @@ fn mid_gap_offset(lc: f64, w: f64, psi_w: f64, panels: usize, iters: usize) -> f
 
 /// The exact profile of [`container_gravity`] from mid-gap to a wall, `samples` + 1 points
 /// (distance from mid-gap, height over mid-gap: up towards the wall for theta < 90 deg),
-/// uniform in z (nearly so in the distance), rescaled to end at w / 2 exactly.
-fn gravity_profile(lc: f64, w: f64, theta: f64, samples: usize) -> Vec<[f64; 2]> {
+/// uniform in z (nearly so in the distance), rescaled to end at w / 2 exactly; `lc` the
+/// capillary length, `theta` in rad.
+pub fn gravity_profile(lc: f64, w: f64, theta: f64, samples: usize) -> Vec<[f64; 2]> {
     let psi_w = (0.5 * PI - theta).abs();
     if psi_w < 1e-9 {
         return vec![[0.0, 0.0], [0.5 * w, 0.0]];
@@ -826,16 +827,16 @@ fn gravity_profile(lc: f64, w: f64, theta: f64, samples: usize) -> Vec<[f64; 2]>
     pts
 }
 
-/// Drop-shape analysis of one half of a meniscus under gravity: the angle theta (deg) and
-/// mid-gap level of the exact profile ([`gravity_profile`]) that fits interface points `pts`
-/// best (least squares in height; the level is the mean residual), `xc` the mid-gap
+/// Drop-shape analysis of one half of a meniscus under gravity: the angle theta (deg) of the
+/// exact profile ([`gravity_profile`]) that fits interface points `pts` best (least squares
+/// in height, the mid-gap level free: the mean residual), `xc` the mid-gap
 /// abscissa. A scan of theta at 4 deg and a golden-section search about its best; None with
 /// fewer than 5 points. The family is the exact answer's, as a circle is without gravity.
-fn fit_gravity_profile(lc: f64, w: f64, xc: f64, pts: &[[f64; 2]]) -> Option<(f64, f64)> {
+fn fit_gravity_profile(lc: f64, w: f64, xc: f64, pts: &[[f64; 2]]) -> Option<f64> {
     if pts.len() < 5 {
         return None;
     }
-    let fit = |deg: f64| -> (f64, f64) {
+    let cost = |deg: f64| -> f64 {
         let prof = gravity_profile(lc, w, deg.to_radians(), 400);
         let res: Vec<f64> = pts
             .iter()
@@ -848,13 +849,12 @@ fn fit_gravity_profile(lc: f64, w: f64, xc: f64, pts: &[[f64; 2]]) -> Option<(f6
             })
             .collect();
         let level = res.iter().sum::<f64>() / res.len() as f64;
-        let cost = res.iter().map(|r| (r - level).powi(2)).sum::<f64>();
-        (cost, level)
+        res.iter().map(|r| (r - level).powi(2)).sum::<f64>()
     };
     let (mut best, mut best_cost) = (1.0, f64::INFINITY);
     for k in 0..45 {
         let deg = 1.0 + 4.0 * k as f64;
-        let c = fit(deg).0;
+        let c = cost(deg);
         if c < best_cost {
             (best, best_cost) = (deg, c);
         }
@@ -862,20 +862,19 @@ fn fit_gravity_profile(lc: f64, w: f64, xc: f64, pts: &[[f64; 2]]) -> Option<(f6
     let g = 0.5 * (5f64.sqrt() - 1.0);
     let (mut a, mut b) = ((best - 4.0).max(0.5), (best + 4.0).min(179.5));
     let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (fit(c).0, fit(d).0);
+    let (mut fc, mut fd) = (cost(c), cost(d));
     for _ in 0..30 {
         if fc < fd {
             (b, d, fd) = (d, c, fc);
             c = b - g * (b - a);
-            fc = fit(c).0;
+            fc = cost(c);
         } else {
             (a, c, fc) = (c, d, fd);
             d = a + g * (b - a);
-            fd = fit(d).0;
+            fd = cost(d);
         }
     }
-    let deg = 0.5 * (a + b);
-    Some((deg, fit(deg).1))
+    Some(0.5 * (a + b))
 }
 
 /// The wall angle (deg) whose exact profile under gravity ([`container_gravity`]) has depth
@@ -918,17 +917,14 @@ fn gravity_angle(lc2: f64, w: f64, depth: f64) -> Option<f64> {
 }
 
 /// Drop-shape analysis of a container meniscus under gravity along -y between the walls
-/// x_min and x_max, the liquid below: [`fit_gravity_profile`] on the interface's zero crossings
-/// of each half of the gap, (theta deg, level) for the left and the right half. None without
-/// that setting or with too few crossings.
-fn gravity_fit(sim: &mut Simulation, r: &Record) -> Option<[(f64, f64); 2]> {
-    if r.get("contact_wall").unwrap_or(f64::NAN) == 2.0 {
+/// x_min and x_max, the liquid below (`liquid_below` of y positive): [`fit_gravity_profile`]
+/// on the interface's zero crossings of each half of the gap, theta (deg) of the left and the
+/// right half. None without that setting or with too few crossings.
+fn gravity_fit(sim: &mut Simulation, r: &Record, liquid_below_y: f64) -> Option<[f64; 2]> {
+    if r.get("contact_wall").unwrap_or(f64::NAN) == 2.0 || liquid_below_y < 0.0 {
         return None;
     }
     let lc = capillary_length_sq(sim.scene())?.sqrt();
-    if liquid_below(sim, 1) < 0.0 {
-        return None;
-    }
     let d = sim.domain;
     let (w, xc) = (d.max[0] - d.min[0], 0.5 * (d.min[0] + d.max[0]));
     let pts: Vec<[f64; 2]> = crate::engine::diagnostics::zero_crossings(sim)
@@ -965,15 +961,16 @@ fn liquid_below(sim: &Simulation, axis: usize) -> f64 {
 /// diagnostics read (x_min and x_max, or y_min and y_max); the depth is measured from the
 /// liquid towards the other phase.
 pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
-    let fitted = gravity_fit(sim, r);
-    let scene = sim.scene();
-    // Without gravity the meniscus is an arc, under gravity the first-integral profile.
-    let d = sim.domain;
-    let mut cv = CaseValues::default();
     let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
     // The walls of the meniscus: x_min and x_max, or y_min and y_max (`contact_wall` 2).
     let axis = usize::from(get("contact_wall") == 2.0);
     let other = 1 - axis;
+    let below = liquid_below(sim, other);
+    let fitted = gravity_fit(sim, r, if axis == 0 { below } else { -1.0 });
+    let scene = sim.scene();
+    // Without gravity the meniscus is an arc, under gravity the first-integral profile.
+    let d = sim.domain;
+    let mut cv = CaseValues::default();
     let w = d.max[axis] - d.min[axis];
     let theta_deg = 0.5 * (angle_of_side(scene, 2 * axis) + angle_of_side(scene, 2 * axis + 1));
     let theta = theta_deg.to_radians();
@@ -995,7 +992,7 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
         (l, r) if l.is_finite() && r.is_finite() => (l, r),
         _ => (get("contact_left"), get("contact_right")),
     };
-    let measured = liquid_below(sim, other) * (0.5 * (cl + cr) - get("height"));
+    let measured = below * (0.5 * (cl + cr) - get("height"));
     cv.measured.push("meniscus_depth", measured);
     cv.analytic.push("contact_angle", theta_deg);
     cv.analytic.push("meniscus_depth", depth);
@@ -1004,12 +1001,11 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
             .push("pressure_jump", 2.0 * sigma * theta.cos() / w);
     }
     // Under gravity the meniscus is no arc, so the one circle misreads its wall angles (Bond
-    // 64, 60 deg, W/dx 32: 70.5 deg where the local angles read 60.3 / 59.0): the errors then
-    // take the local angles, as the sessile drop's do.
-    // With the exact profile fitted to each half (drop-shape analysis), its angles are the
-    // errors, and the local angles are reported beside them.
+    // 64, 60 deg, W/dx 32: 70.5 deg where the local angles read 60.3 / 59.0). The errors take
+    // the angles of the exact profile fitted to each half (drop-shape analysis), with the
+    // local angles reported beside them; the local angles where the fit has too few points.
     let (el, er) = match (&gravity, fitted) {
-        (Some((lc2, _)), Some([(tl, _), (tr, _)])) => {
+        (Some((lc2, _)), Some([tl, tr])) => {
             let lc = lc2.sqrt();
             let fit_depth = 0.5
                 * (gravity_depth(lc, w, tl.to_radians(), 4000, 100)
@@ -1120,6 +1116,34 @@ mod tests {
             gravity_angle(0.01, 1.0, 1.0).is_none(),
             "a depth no angle gives"
         );
+    }
+
+    #[test]
+    fn the_gravity_profile_ends_at_the_wall_with_the_depth() {
+        // The profile the drop-shape fit uses against the depth the errors use: the same
+        // first integral by two quadratures (400 samples in z against 4000 Simpson panels).
+        for lc in [1.0f64, 0.1] {
+            for deg in [15.0f64, 30.0, 60.0, 120.0, 165.0] {
+                let t = deg.to_radians();
+                let prof = gravity_profile(lc, 1.0, t, 400);
+                let end = prof[prof.len() - 1];
+                let depth = gravity_depth(lc, 1.0, t, 4000, 100);
+                assert!(
+                    (end[0] - 0.5).abs() < 1e-12,
+                    "{lc} {deg}: ends at {}",
+                    end[0]
+                );
+                let rise = end[1];
+                assert!(
+                    (rise / depth - 1.0).abs() < 1e-4,
+                    "lc {lc}, {deg} deg: {rise} vs {depth}"
+                );
+                // Monotone from mid-gap to the wall.
+                assert!(prof
+                    .windows(2)
+                    .all(|p| p[1][0] > p[0][0] && t.cos().signum() * (p[1][1] - p[0][1]) >= 0.0));
+            }
+        }
     }
 
     #[test]

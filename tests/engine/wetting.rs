@@ -461,52 +461,6 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
     }
 }
 
-/// The exact meniscus under gravity in a gap `w` (CASES.md's 2D first integral, the form of
-/// cases::container_gravity): with u = sin(psi / 2) = (a / 2 l_c) sinh z, the half-profile from
-/// mid-gap is x(z) = l_c int_0^z (1 - 2 u^2) / sqrt(1 - u^2) dz and rises sqrt(a^2 + 4 l_c^2
-/// u^2) - a, the mid-gap offset a found by bisection so that x reaches w / 2 at psi_w =
-/// |90 deg - theta|. Returns points (distance from mid-gap, rise), dense along the curve.
-fn exact_gravity_profile(lc: f64, w: f64, theta: f64) -> Vec<[f64; 2]> {
-    let uw = (0.5 * (0.5 * std::f64::consts::PI - theta).abs()).sin();
-    let profile = |a: f64, m: usize| -> Vec<[f64; 2]> {
-        let z_end = (2.0 * lc * uw / a).asinh();
-        let dz = z_end / m as f64;
-        let f = |z: f64| {
-            let u = (a / (2.0 * lc) * z.sinh()).min(uw);
-            (1.0 - 2.0 * u * u) / (1.0 - u * u).sqrt()
-        };
-        let mut pts = vec![[0.0, 0.0]];
-        let mut x = 0.0;
-        for k in 0..m {
-            let (z0, z1) = (k as f64 * dz, (k + 1) as f64 * dz);
-            x += lc * dz / 6.0 * (f(z0) + 4.0 * f(0.5 * (z0 + z1)) + f(z1));
-            let u = (a / (2.0 * lc) * z1.sinh()).min(uw);
-            pts.push([x, (a * a + 4.0 * lc * lc * u * u).sqrt() - a]);
-        }
-        pts
-    };
-    let (mut lo, mut hi) = ((1e-30 * lc).ln(), (1e6 * (lc + w)).ln());
-    for _ in 0..100 {
-        let mid = 0.5 * (lo + hi);
-        let end = profile(mid.exp(), 400).last().map_or(0.0, |p| p[0]);
-        if end > 0.5 * w {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let pts = profile((0.5 * (lo + hi)).exp(), 20_000);
-    // Resample by arc length (the z steps crowd where the profile is flat).
-    let mut out = vec![pts[0]];
-    for p in &pts[1..] {
-        let q = out[out.len() - 1];
-        if ((p[0] - q[0]).powi(2) + (p[1] - q[1]).powi(2)).sqrt() > 1e-4 * w {
-            out.push(*p);
-        }
-    }
-    out
-}
-
 #[test]
 fn local_angles_and_rise_of_exact_menisci_under_gravity() {
     // The exact profile under gravity (Bond 100, W = 10 l_c, the validation cases'
@@ -540,16 +494,17 @@ fn local_angles_and_rise_of_exact_menisci_under_gravity() {
         );
         let mut sim = meniscus::engine::simulation::Simulation::new(&scene).expect("scene");
         let theta = theta_deg.to_radians();
-        let s = theta.cos().signum();
-        let half = exact_gravity_profile(0.1, 1.0, theta);
+        // The exact profile (cases::gravity_profile, whose end is unit-tested against the
+        // depth the errors use), dense enough that the distance to it is phi's to 1e-4 W.
+        let half = meniscus::cases::gravity_profile(0.1, 1.0, theta, 4000);
         // The curve across the gap, mid-gap level 0.28 W; liquid (phi > 0) below it.
         let level = 0.28;
         let mut curve: Vec<[f64; 2]> = half
             .iter()
             .rev()
-            .map(|p| [0.5 - p[0], level + s * p[1]])
+            .map(|p| [0.5 - p[0], level + p[1]])
             .collect();
-        curve.extend(half.iter().skip(1).map(|p| [0.5 + p[0], level + s * p[1]]));
+        curve.extend(half.iter().skip(1).map(|p| [0.5 + p[0], level + p[1]]));
         let height_at = |x: f64| -> f64 {
             let k = curve
                 .partition_point(|p| p[0] < x)
@@ -588,7 +543,7 @@ fn local_angles_and_rise_of_exact_menisci_under_gravity() {
             e("contact_angle_depth"),
             g("contact_local_left"),
             g("contact_local_right"),
-            level + s * half[half.len() - 1][1],
+            level + half[half.len() - 1][1],
         );
         for k in ["contact_angle_local_left", "contact_angle_local_right"] {
             assert!(
