@@ -3,7 +3,8 @@
 
 use std::f64::consts::PI;
 
-use crate::engine::diagnostics::{CaseValues, Record};
+use crate::engine::diagnostics::{liquid_below, CaseValues, Record};
+use crate::engine::drop_shape::{capillary_length_sq, gravity_depth, young_laplace_shape};
 use crate::engine::particles::phase_at;
 use crate::engine::Simulation;
 
@@ -534,59 +535,16 @@ pub fn circular_cap(area: f64, theta: f64) -> (f64, f64, f64) {
     (r, 2.0 * r * theta.sin(), r * (1.0 - theta.cos()))
 }
 
-/// The 2D sessile shape under gravity (CASES.md): integrate, from the apex, dx/ds = cos(psi),
-/// dy/ds = sin(psi), dpsi/ds = 1/b + y / lc2 (y down from the apex; lc2 = sigma / (drho g),
-/// negative for a pendant drop) up to psi = theta; returns (half base, height, area).
-fn young_laplace(b: f64, lc2: f64, theta: f64) -> Option<(f64, f64, f64)> {
-    let f = |st: [f64; 4]| -> [f64; 4] {
-        // state: x, y, psi, area (signed: d area = 2 (y_end - y) dx; accumulated as -2 y dx here,
-        // with 2 x_end H added at the end).
-        let (_, y, psi, _) = (st[0], st[1], st[2], st[3]);
-        [
-            psi.cos(),
-            psi.sin(),
-            1.0 / b + y / lc2,
-            -2.0 * y * psi.cos(),
-        ]
-    };
-    // Step: a 4000th of the apex arc b theta, or of 10 l_c for a flat puddle (b >> l_c), whose
-    // edge turns over a capillary length (a step of b theta / 4000 there, 0.3 at Bond 10 and
-    // 60 deg against l_c = 0.32, returned a negative height).
-    let ds = ((b * theta).min(10.0 * lc2.sqrt()) / 4000.0).max(1e-12);
-    let mut st = [0.0f64; 4];
-    for _ in 0..400_000 {
-        if st[2] >= theta {
-            break;
-        }
-        let k1 = f(st);
-        let add = |a: [f64; 4], k: [f64; 4], h: f64| {
-            [
-                a[0] + h * k[0],
-                a[1] + h * k[1],
-                a[2] + h * k[2],
-                a[3] + h * k[3],
-            ]
-        };
-        let k2 = f(add(st, k1, 0.5 * ds));
-        let k3 = f(add(st, k2, 0.5 * ds));
-        let k4 = f(add(st, k3, ds));
-        let prev = st;
-        for i in 0..4 {
-            st[i] += ds / 6.0 * (k1[i] + 2.0 * k2[i] + 2.0 * k3[i] + k4[i]);
-        }
-        if st[2] >= theta {
-            // Interpolate back to psi = theta.
-            let t = (theta - prev[2]) / (st[2] - prev[2]);
-            for i in 0..4 {
-                st[i] = prev[i] + t * (st[i] - prev[i]);
-            }
-            break;
-        }
-        if !st.iter().all(|v| v.is_finite()) || 1.0 / b + st[1] / lc2 <= 0.0 {
-            return None;
-        }
-    }
-    (st[2] >= theta - 1e-9).then(|| (st[0], st[1], st[3] + 2.0 * st[0] * st[1]))
+/// The diagnostics' drop-shape fit in record `r` (engine::drop_shape): the left and right
+/// fitted angles (deg) and the column `third`, None unless all three are finite.
+fn profile_fit(r: &Record, third: &str) -> Option<[f64; 3]> {
+    let v = [
+        "contact_angle_profile_left",
+        "contact_angle_profile_right",
+        third,
+    ]
+    .map(|k| r.get(k).unwrap_or(f64::NAN));
+    v.iter().all(|x| x.is_finite()).then_some(v)
 }
 
 /// Sessile drop (CASES.md): the cap of the same area and the wall's angle; with gravity
@@ -629,24 +587,7 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
         let drho = rho_l - rho_g;
         if gn != 0.0 && drho != 0.0 && sigma > 0.0 {
             let lc2 = sigma / (drho * gn);
-            // Bisection on log b: the area grows with the apex radius b.
-            let (mut lo, mut hi) = ((cap_r * 1e-3).ln(), (cap_r * 1e4).ln());
-            let mut best = None;
-            for _ in 0..80 {
-                let mid = 0.5 * (lo + hi);
-                match young_laplace(mid.exp(), lc2, theta) {
-                    Some((x, y, a)) => {
-                        best = Some((x, y));
-                        if a > area {
-                            hi = mid;
-                        } else {
-                            lo = mid;
-                        }
-                    }
-                    None => hi = mid,
-                }
-            }
-            if let Some((x, y)) = best {
+            if let Some([_, x, y]) = young_laplace_shape(area, lc2, theta, cap_r) {
                 width = 2.0 * x;
                 height = y;
             }
@@ -655,22 +596,35 @@ pub fn sessile_drop(sim: &mut Simulation, r: &Record) -> CaseValues {
     let get = |k: &str| r.get(k).unwrap_or(f64::NAN);
     // Under gravity the drop is no circle: a circle fitted to its interface away from the wall
     // reads a smaller angle and a wider base than it has (Bond 1, 90 deg, R0/dx 10: 74 deg and
-    // +7 % where the local angle reads 90.8 deg). The errors then take the local angle and the
-    // interface's own wall points.
+    // +7 % where the local angle reads 90.8 deg). The errors then take the angles of the
+    // Young-Laplace profile fitted to each half (drop-shape analysis), the local angles (from
+    // the normal at the contact line) reported beside them and taken where the fit finds no
+    // profile; the width likewise (the fitted profile's, else the interface's own wall points).
     let shaped = scene.gravity_vector().is_some();
-    let (al, ar) = if shaped {
-        (
-            get("contact_angle_local_left"),
-            get("contact_angle_local_right"),
-        )
-    } else {
-        (get("contact_angle_left"), get("contact_angle_right"))
+    // The diagnostics' fit (engine::drop_shape), for a drop heavier than the background.
+    let fitted = profile_fit(r, "base_width_profile");
+    let local = (
+        get("contact_angle_local_left"),
+        get("contact_angle_local_right"),
+    );
+    let (al, ar) = match (shaped, fitted) {
+        (true, Some([fl, fr, _])) => {
+            cv.errors
+                .push("contact_angle_local_left", local.0 - theta_deg);
+            cv.errors
+                .push("contact_angle_local_right", local.1 - theta_deg);
+            cv.errors
+                .push("base_width_local", get("base_width_local") / width - 1.0);
+            (fl, fr)
+        }
+        (true, None) => local,
+        (false, _) => (get("contact_angle_left"), get("contact_angle_right")),
     };
-    let measured_width = get(if shaped {
-        "base_width_local"
-    } else {
-        "base_width"
-    });
+    let measured_width = match (shaped, fitted) {
+        (true, Some([_, _, w])) => w,
+        (true, None) => get("base_width_local"),
+        (false, _) => get("base_width"),
+    };
     cv.analytic.push("contact_angle", theta_deg);
     cv.analytic.push("base_width", width);
     cv.analytic.push("height", height);
@@ -721,160 +675,11 @@ fn record_angle_error(sim: &mut Simulation, worse: f64) {
 }
 
 /// The meniscus depth between two vertical walls a gap w apart under gravity along -y (CASES.md,
-/// the 2D first integral): with l_c^2 = sigma / (drho g), psi the interface inclination and a the
-/// distance of the mid-gap level above the level of zero curvature,
-///     sigma (1 - cos psi) = (drho g / 2) ((y - y0)^2 - a^2),
-///     w / 2 = l_c^2 int_0^psi_w cos(psi) / sqrt(a^2 + 2 l_c^2 (1 - cos psi)) dpsi,
-/// psi_w = |90 deg - theta|; a from the second by bisection, then the depth (contact height minus
-/// mid-gap height) = sign(cos theta) (sqrt(a^2 + 2 l_c^2 (1 - sin theta)) - a). For w >> l_c
-/// it tends to the single-wall rise l_c sqrt(2 (1 - sin theta)), for l_c >> w to the arc's
-/// w (1 - sin theta) / (2 cos theta). Returns (l_c^2, depth), None without gravity along y.
+/// the 2D first integral, [`gravity_depth`]). Returns (l_c^2, depth), None without gravity
+/// along y.
 fn container_gravity(scene: &crate::scene::Scene, w: f64, theta: f64) -> Option<(f64, f64)> {
     let lc2 = capillary_length_sq(scene)?;
     Some((lc2, gravity_depth(lc2.sqrt(), w, theta, 4000, 100)))
-}
-
-/// l_c^2 = sigma / (drho g) of a scene with gravity along -y and the heavier phase `phases[1]`;
-/// None otherwise.
-fn capillary_length_sq(scene: &crate::scene::Scene) -> Option<f64> {
-    let g = scene.gravity_vector()?;
-    let sigma = scene.sigma()?;
-    let drho = scene.phases.get(1)?.density - scene.phases[0].density;
-    let gy = -g[1];
-    if gy <= 0.0 || drho <= 0.0 || g[0] != 0.0 {
-        return None;
-    }
-    Some(sigma / (drho * gy))
-}
-
-/// The depth of [`container_gravity`] for capillary length `lc`, gap `w` and angle `theta`
-/// (rad), with `panels` Simpson panels and `iters` bisection steps on ln a.
-fn gravity_depth(lc: f64, w: f64, theta: f64, panels: usize, iters: usize) -> f64 {
-    let psi_w = (0.5 * PI - theta).abs();
-    if psi_w < 1e-12 {
-        return 0.0;
-    }
-    let a = mid_gap_offset(lc, w, psi_w, panels, iters);
-    let d = (a * a + 2.0 * lc * lc * (1.0 - theta.sin())).sqrt() - a;
-    theta.cos().signum() * d
-}
-
-/// The integrand of the half-gap in z, with u = sin(psi / 2) = (a / 2 l_c) sinh(z) capped at
-/// the wall's u_w: (1 - 2 u^2) / sqrt(1 - u^2), and that u.
-fn half_gap_integrand(lc: f64, a: f64, uw: f64, z: f64) -> (f64, f64) {
-    let u = (a / (2.0 * lc) * z.sinh()).min(uw);
-    ((1.0 - 2.0 * u * u) / (1.0 - u * u).sqrt(), u)
-}
-
-/// The mid-gap offset a of [`container_gravity`]'s profile that meets the walls of a gap `w`
-/// at inclination `psi_w`. With u = sin(psi / 2) = (a / 2 l_c) sinh(z) the half-gap integrand
-/// is smooth even as a -> 0 (a wide box, where it nears 1 / psi):
-///     w / 2 = l_c int_0^Z (1 - 2 u^2) / sqrt(1 - u^2) dz,  Z = asinh(2 l_c sin(psi_w / 2) / a)
-/// (Simpson, `panels`); it falls as a grows, so `iters` bisection steps on ln a find it.
-fn mid_gap_offset(lc: f64, w: f64, psi_w: f64, panels: usize, iters: usize) -> f64 {
-    let uw = (0.5 * psi_w).sin();
-    let half = |a: f64| -> f64 {
-        let m = panels;
-        let z_end = (2.0 * lc * uw / a).asinh();
-        let hstep = z_end / m as f64;
-        let f = |z: f64| half_gap_integrand(lc, a, uw, z).0;
-        let mut s = f(0.0) + f(z_end);
-        for k in 1..m {
-            s += f(k as f64 * hstep) * if k % 2 == 1 { 4.0 } else { 2.0 };
-        }
-        lc * s * hstep / 3.0
-    };
-    let (mut lo, mut hi) = ((1e-30 * lc).ln(), (1e6 * (lc + w)).ln());
-    for _ in 0..iters {
-        let mid = 0.5 * (lo + hi);
-        if half(mid.exp()) > 0.5 * w {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    (0.5 * (lo + hi)).exp()
-}
-
-/// The exact profile of [`container_gravity`] from mid-gap to a wall, `samples` + 1 points
-/// (distance from mid-gap, height over mid-gap: up towards the wall for theta < 90 deg),
-/// uniform in z (nearly so in the distance), rescaled to end at w / 2 exactly; `lc` the
-/// capillary length, `theta` in rad.
-pub fn gravity_profile(lc: f64, w: f64, theta: f64, samples: usize) -> Vec<[f64; 2]> {
-    let psi_w = (0.5 * PI - theta).abs();
-    if psi_w < 1e-9 {
-        return vec![[0.0, 0.0], [0.5 * w, 0.0]];
-    }
-    let uw = (0.5 * psi_w).sin();
-    let a = mid_gap_offset(lc, w, psi_w, 200, 45);
-    let sign = theta.cos().signum();
-    let z_end = (2.0 * lc * uw / a).asinh();
-    let dz = z_end / samples as f64;
-    let mut pts = Vec::with_capacity(samples + 1);
-    pts.push([0.0, 0.0]);
-    let mut x = 0.0;
-    for k in 0..samples {
-        let (z0, z1) = (k as f64 * dz, (k + 1) as f64 * dz);
-        let f = |z: f64| half_gap_integrand(lc, a, uw, z).0;
-        x += lc * dz / 6.0 * (f(z0) + 4.0 * f(0.5 * (z0 + z1)) + f(z1));
-        let u = half_gap_integrand(lc, a, uw, z1).1;
-        pts.push([x, sign * ((a * a + 4.0 * lc * lc * u * u).sqrt() - a)]);
-    }
-    let scale = 0.5 * w / x;
-    for p in &mut pts {
-        p[0] *= scale;
-    }
-    pts
-}
-
-/// Drop-shape analysis of one half of a meniscus under gravity: the angle theta (deg) of the
-/// exact profile ([`gravity_profile`]) that fits interface points `pts` best (least squares
-/// in height, the mid-gap level free: the mean residual), `xc` the mid-gap
-/// abscissa. A scan of theta at 4 deg and a golden-section search about its best; None with
-/// fewer than 5 points. The family is the exact answer's, as a circle is without gravity.
-fn fit_gravity_profile(lc: f64, w: f64, xc: f64, pts: &[[f64; 2]]) -> Option<f64> {
-    if pts.len() < 5 {
-        return None;
-    }
-    let cost = |deg: f64| -> f64 {
-        let prof = gravity_profile(lc, w, deg.to_radians(), 400);
-        let res: Vec<f64> = pts
-            .iter()
-            .map(|p| {
-                let s = (p[0] - xc).abs().min(0.5 * w);
-                let k = prof.partition_point(|q| q[0] < s).clamp(1, prof.len() - 1);
-                let (a, b) = (prof[k - 1], prof[k]);
-                let t = (s - a[0]) / (b[0] - a[0]).max(1e-300);
-                p[1] - (a[1] + t * (b[1] - a[1]))
-            })
-            .collect();
-        let level = res.iter().sum::<f64>() / res.len() as f64;
-        res.iter().map(|r| (r - level).powi(2)).sum::<f64>()
-    };
-    let (mut best, mut best_cost) = (1.0, f64::INFINITY);
-    for k in 0..45 {
-        let deg = 1.0 + 4.0 * k as f64;
-        let c = cost(deg);
-        if c < best_cost {
-            (best, best_cost) = (deg, c);
-        }
-    }
-    let g = 0.5 * (5f64.sqrt() - 1.0);
-    let (mut a, mut b) = ((best - 4.0).max(0.5), (best + 4.0).min(179.5));
-    let (mut c, mut d) = (b - g * (b - a), a + g * (b - a));
-    let (mut fc, mut fd) = (cost(c), cost(d));
-    for _ in 0..30 {
-        if fc < fd {
-            (b, d, fd) = (d, c, fc);
-            c = b - g * (b - a);
-            fc = cost(c);
-        } else {
-            (a, c, fc) = (c, d, fd);
-            d = a + g * (b - a);
-            fd = cost(d);
-        }
-    }
-    Some(0.5 * (a + b))
 }
 
 /// The wall angle (deg) whose exact profile under gravity ([`container_gravity`]) has depth
@@ -916,44 +721,6 @@ fn gravity_angle(lc2: f64, w: f64, depth: f64) -> Option<f64> {
     Some((0.5 * (a + b)).to_degrees())
 }
 
-/// Drop-shape analysis of a container meniscus under gravity along -y between the walls
-/// x_min and x_max, the liquid below (`liquid_below` of y positive): [`fit_gravity_profile`]
-/// on the interface's zero crossings of each half of the gap, theta (deg) of the left and the
-/// right half. None without that setting or with too few crossings.
-fn gravity_fit(sim: &mut Simulation, r: &Record, liquid_below_y: f64) -> Option<[f64; 2]> {
-    if r.get("contact_wall").unwrap_or(f64::NAN) == 2.0 || liquid_below_y < 0.0 {
-        return None;
-    }
-    let lc = capillary_length_sq(sim.scene())?.sqrt();
-    let d = sim.domain;
-    let (w, xc) = (d.max[0] - d.min[0], 0.5 * (d.min[0] + d.max[0]));
-    let pts: Vec<[f64; 2]> = crate::engine::diagnostics::zero_crossings(sim)
-        .into_iter()
-        .filter(|p| p[0] > d.min[0] && p[0] < d.max[0])
-        .collect();
-    let (left, right): (Vec<[f64; 2]>, Vec<[f64; 2]>) = pts.iter().partition(|p| p[0] < xc);
-    Some([
-        fit_gravity_profile(lc, w, xc, &left)?,
-        fit_gravity_profile(lc, w, xc, &right)?,
-    ])
-}
-
-/// +1 when the liquid (the phases other than `phases[0]`) lies on the low side of the
-/// background along `axis` (their mean coordinates compared), -1 when on the high side.
-fn liquid_below(sim: &Simulation, axis: usize) -> f64 {
-    let (mut sum, mut n) = ([0.0; 2], [0.0; 2]);
-    for i in sim.parts.n_wall..sim.parts.len() {
-        let k = usize::from(sim.parts.phase[i] != 0);
-        sum[k] += sim.parts.x[i][axis];
-        n[k] += 1.0;
-    }
-    if n[0] > 0.0 && n[1] > 0.0 && sum[1] / n[1] > sum[0] / n[0] {
-        -1.0
-    } else {
-        1.0
-    }
-}
-
 /// Container (CASES.md): both side walls at theta; meniscus depth (contact height minus centre
 /// height) d = W (1 - sin theta) / (2 cos theta) without gravity, [`container_gravity`] with it.
 /// Angle errors in degrees, the depth error as a fraction of W (the measure); settled or
@@ -966,7 +733,8 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     let axis = usize::from(get("contact_wall") == 2.0);
     let other = 1 - axis;
     let below = liquid_below(sim, other);
-    let fitted = gravity_fit(sim, r, if axis == 0 { below } else { -1.0 });
+    // The diagnostics' fit of the exact profile of the gap (engine::drop_shape).
+    let fitted = profile_fit(r, "meniscus_depth_profile");
     let scene = sim.scene();
     // Without gravity the meniscus is an arc, under gravity the first-integral profile.
     let d = sim.domain;
@@ -1005,14 +773,7 @@ pub fn container(sim: &mut Simulation, r: &Record) -> CaseValues {
     // the angles of the exact profile fitted to each half (drop-shape analysis), with the
     // local angles reported beside them; the local angles where the fit has too few points.
     let (el, er) = match (&gravity, fitted) {
-        (Some((lc2, _)), Some([tl, tr])) => {
-            let lc = lc2.sqrt();
-            let fit_depth = 0.5
-                * (gravity_depth(lc, w, tl.to_radians(), 4000, 100)
-                    + gravity_depth(lc, w, tr.to_radians(), 4000, 100));
-            cv.measured.push("contact_angle_profile_left", tl);
-            cv.measured.push("contact_angle_profile_right", tr);
-            cv.measured.push("meniscus_depth_profile", fit_depth);
+        (Some(_), Some([tl, tr, fit_depth])) => {
             if depth != 0.0 {
                 cv.errors.push("meniscus_rise", fit_depth / depth - 1.0);
             }
@@ -1086,23 +847,6 @@ mod tests {
     }
 
     #[test]
-    fn young_laplace_meets_the_first_integral_up_to_flat_puddles() {
-        // CASES.md: 1 - cos(theta) = H / b + H^2 / (2 l_c^2), from a round cap (b ~ l_c) to a
-        // puddle (b = 1e3 l_c: H -> 2 l_c sin(theta / 2)).
-        for lc2 in [1.0f64, 0.1] {
-            for deg in [30.0f64, 60.0, 120.0, 150.0] {
-                let t = deg.to_radians();
-                for b in [0.3, 1.0, 10.0, 1e3] {
-                    let (x, h, area) = young_laplace(b, lc2, t).expect("a shape");
-                    let res = 1.0 - t.cos() - (h / b + h * h / (2.0 * lc2));
-                    assert!(res.abs() < 1e-5, "lc2 {lc2}, {deg} deg, b {b}: {res}");
-                    assert!(x > 0.0 && h > 0.0 && area > 0.0, "{x} {h} {area}");
-                }
-            }
-        }
-    }
-
-    #[test]
     fn the_angle_of_a_depth_under_gravity_inverts_the_depth() {
         for lc2 in [1.0f64, 0.01] {
             for deg in [5.0f64, 30.0, 60.0, 89.0, 91.0, 120.0, 165.0] {
@@ -1116,34 +860,6 @@ mod tests {
             gravity_angle(0.01, 1.0, 1.0).is_none(),
             "a depth no angle gives"
         );
-    }
-
-    #[test]
-    fn the_gravity_profile_ends_at_the_wall_with_the_depth() {
-        // The profile the drop-shape fit uses against the depth the errors use: the same
-        // first integral by two quadratures (400 samples in z against 4000 Simpson panels).
-        for lc in [1.0f64, 0.1] {
-            for deg in [15.0f64, 30.0, 60.0, 120.0, 165.0] {
-                let t = deg.to_radians();
-                let prof = gravity_profile(lc, 1.0, t, 400);
-                let end = prof[prof.len() - 1];
-                let depth = gravity_depth(lc, 1.0, t, 4000, 100);
-                assert!(
-                    (end[0] - 0.5).abs() < 1e-12,
-                    "{lc} {deg}: ends at {}",
-                    end[0]
-                );
-                let rise = end[1];
-                assert!(
-                    (rise / depth - 1.0).abs() < 1e-4,
-                    "lc {lc}, {deg} deg: {rise} vs {depth}"
-                );
-                // Monotone from mid-gap to the wall.
-                assert!(prof
-                    .windows(2)
-                    .all(|p| p[1][0] > p[0][0] && t.cos().signum() * (p[1][1] - p[0][1]) >= 0.0));
-            }
-        }
     }
 
     #[test]

@@ -133,6 +133,9 @@ function makePlots() {
   }, [[], []], $("plot-diag"));
 }
 function findKey(rec, side) {
+  // Under gravity the fitted exact profile's angle (drop-shape analysis), else the circle fit's.
+  const p = `contact_angle_profile_${side}`;
+  if (rec[p] != null) return p;
   return Object.keys(rec).find((k) => /contact_angle/.test(k) && k.includes(side));
 }
 let plotQueued = false;

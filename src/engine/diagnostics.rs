@@ -7,6 +7,7 @@ use crate::cases;
 use crate::scene::Case;
 
 use super::domain::Vec2;
+use super::drop_shape;
 use super::simulation::Simulation;
 
 /// One diagnostics record: named numbers in a fixed order (the CSV columns).
@@ -131,6 +132,122 @@ pub fn record(sim: &mut Simulation) -> (Record, CaseValues) {
         r.push(k, *v);
     }
     (r, cv)
+}
+
+/// The exact profile under gravity fitted to an interface (`engine::drop_shape`): the
+/// contact angles (deg, inside the liquid) of the left and right half, and for a sessile drop
+/// its base width and height (m), for a meniscus between two walls its depth (m, contact
+/// height minus mid-gap height, that of the fitted profiles); NaN where not defined.
+#[derive(Clone, Copy, Debug)]
+pub struct ProfileFit {
+    /// Left and right contact angle (deg).
+    pub angles: [f64; 2],
+    /// Sessile drop: distance between the fitted contact points (m).
+    pub base_width: f64,
+    /// Sessile drop: the fitted apex height above the wall (m), the halves' mean.
+    pub height: f64,
+    /// Meniscus between two walls: the depth of the fitted profiles, their mean (m).
+    pub depth: f64,
+}
+
+/// +1 when the liquid (the phases other than `phases[0]`) lies on the low side of the
+/// background along `axis` (their mean coordinates compared), -1 when on the high side.
+pub fn liquid_below(sim: &Simulation, axis: usize) -> f64 {
+    let (mut sum, mut n) = ([0.0; 2], [0.0; 2]);
+    for i in sim.parts.n_wall..sim.parts.len() {
+        let k = usize::from(sim.parts.phase[i] != 0);
+        sum[k] += sim.parts.x[i][axis];
+        n[k] += 1.0;
+    }
+    if n[0] > 0.0 && n[1] > 0.0 && sum[1] / n[1] > sum[0] / n[0] {
+        -1.0
+    } else {
+        1.0
+    }
+}
+
+/// A meniscus between the walls x_min and x_max under gravity along -y, the liquid below:
+/// the exact profile of the gap (`drop_shape::fit_gravity_profile`) fitted to the interface
+/// points `pts` of each half. None in any other setting or with too few points.
+fn gap_profile_fit(sim: &Simulation, pts: &[[f64; 2]]) -> Option<ProfileFit> {
+    let lc = drop_shape::capillary_length_sq(sim.scene())?.sqrt();
+    if liquid_below(sim, 1) < 0.0 {
+        return None;
+    }
+    let d = sim.domain;
+    let (w, xc) = (d.max[0] - d.min[0], 0.5 * (d.min[0] + d.max[0]));
+    let (left, right): (Vec<[f64; 2]>, Vec<[f64; 2]>) = pts
+        .iter()
+        .filter(|p| p[0] > d.min[0] && p[0] < d.max[0])
+        .partition(|p| p[0] < xc);
+    let angles = [
+        drop_shape::fit_gravity_profile(lc, w, xc, &left)?,
+        drop_shape::fit_gravity_profile(lc, w, xc, &right)?,
+    ];
+    let depth = 0.5
+        * angles
+            .iter()
+            .map(|t| drop_shape::gravity_depth(lc, w, t.to_radians(), 4000, 100))
+            .sum::<f64>();
+    Some(ProfileFit {
+        angles,
+        base_width: f64::NAN,
+        height: f64::NAN,
+        depth,
+    })
+}
+
+/// A drop on the wall `side` under gravity towards it, heavier than the background: the
+/// Young-Laplace profile (`drop_shape::fit_young_laplace`) fitted to the interface points
+/// `pts`, started from the wall contact `c` (its contact points and height) and the apex
+/// radius of the exact drop of the liquid's area at the wall's angle. None in any other
+/// setting or where no profile fits.
+fn sessile_profile_fit(
+    sim: &Simulation,
+    pts: &[[f64; 2]],
+    side: usize,
+    c: &WallContact,
+) -> Option<ProfileFit> {
+    let scene = sim.scene();
+    let g = scene.gravity_vector()?;
+    let inward = [[-1.0, 0.0], [1.0, 0.0], [0.0, -1.0], [0.0, 1.0]][side];
+    let gn = g[0] * inward[0] + g[1] * inward[1];
+    let drho = scene.phases.get(1)?.density - scene.phases[0].density;
+    let sigma = scene.sigma()?;
+    if gn <= 0.0 || drho <= 0.0 || scene.background_wets() {
+        return None;
+    }
+    let lc2 = sigma / (drho * gn);
+    let d = sim.domain;
+    let ts: Vec<[f64; 2]> = pts
+        .iter()
+        .map(|&p| {
+            let t = if side < 2 { p[1] } else { p[0] };
+            [t, d.distance_to_side(side, p)]
+        })
+        .filter(|q| q[1] > 0.0)
+        .collect();
+    let [cl, cr] = if c.contact_local.iter().all(|t| t.is_finite()) {
+        c.contact_local
+    } else {
+        [c.contact_left, c.contact_right]
+    };
+    let area = (sim.parts.n_wall..sim.parts.len())
+        .filter(|&i| sim.parts.phase[i] != 0)
+        .count() as f64
+        * sim.particle_area();
+    let theta = scene.contact_angle_deg(side).to_radians();
+    if !(cl.is_finite() && cr.is_finite() && c.height > 0.0 && area > 0.0) {
+        return None;
+    }
+    let [b, _, _] = drop_shape::young_laplace_shape(area, lc2, theta, area.sqrt())?;
+    let [fl, fr] = drop_shape::fit_young_laplace(lc2, [0.5 * (cl + cr), b, c.height], &ts)?;
+    Some(ProfileFit {
+        angles: [fl[0], fr[0]],
+        base_width: fr[1] - fl[1],
+        height: 0.5 * (fl[2] + fr[2]),
+        depth: f64::NAN,
+    })
 }
 
 /// Points where phi changes sign along close neighbour pairs (linear interpolation).
@@ -357,6 +474,26 @@ fn interface_diagnostics(sim: &mut Simulation, r: &mut Record) {
         r.push("base_width", c.base_width);
         r.push("base_width_local", c.base_width_local);
         r.push("height", c.height);
+        // Under gravity a drop or meniscus is no circle: the exact profile fitted to each half
+        // (drop-shape analysis), in columns of their own (NaN where not measurable).
+        if scene.gravity_vector().is_some() {
+            let fit = match (container_axis, wall_side) {
+                (Some(0), _) => gap_profile_fit(sim, &pts),
+                (None, Some(ws)) => sessile_profile_fit(sim, &pts, ws, &c),
+                _ => None,
+            };
+            let f = fit.unwrap_or(ProfileFit {
+                angles: [nan; 2],
+                base_width: nan,
+                height: nan,
+                depth: nan,
+            });
+            r.push("contact_angle_profile_left", f.angles[0]);
+            r.push("contact_angle_profile_right", f.angles[1]);
+            r.push("base_width_profile", f.base_width);
+            r.push("height_profile", f.height);
+            r.push("meniscus_depth_profile", f.depth);
+        }
     }
     // A drop on a wall: close its contour along the wall (the crossings stop about a spacing
     // above it) by the two contact points, or without them by the projections on the wall of

@@ -4,6 +4,7 @@
 pub mod checkpoint;
 pub mod diagnostics;
 pub mod domain;
+pub mod drop_shape;
 pub mod frame;
 pub mod guards;
 pub mod least_squares;

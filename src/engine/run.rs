@@ -85,7 +85,7 @@ pub struct Summary {
     pub pressure_scheme: &'static str,
     /// Solver totals.
     pub solver: serde_json::Value,
-    /// Final diagnostics; with contact angles, also `contact_angle_deg` = {left, right}.
+    /// Final diagnostics; with contact angles, also `contact_angle_deg` = {left, right, fit}.
     #[serde(rename = "final", serialize_with = "serialize_final")]
     pub final_: Record,
     /// Exact values of a validation case.
@@ -100,12 +100,24 @@ pub struct Summary {
     pub warnings: Vec<super::quality::Warning>,
 }
 
-/// The final record's numbers, plus the circle-fit contact angles grouped as
-/// `contact_angle_deg: {left, right}` when the record has them.
+/// The final record's numbers, plus the contact angles grouped as `contact_angle_deg: {left,
+/// right, fit}` when the record has them: the circle fit's (`fit` "circle"), or under gravity,
+/// where a drop or meniscus is no circle, the exact profile's fitted to each half by the case
+/// (drop-shape analysis, `contact_angle_profile_*`; `fit` "profile").
 fn serialize_final<S: serde::Serializer>(r: &Record, s: S) -> Result<S::Ok, S::Error> {
     use serde::ser::SerializeMap;
     let num = |v: f64| v.is_finite().then_some(v);
-    let angles = (r.get("contact_angle_left"), r.get("contact_angle_right"));
+    let profile = (
+        r.get("contact_angle_profile_left"),
+        r.get("contact_angle_profile_right"),
+    );
+    let (angles, fit) = match profile {
+        (Some(l), Some(rt)) if l.is_finite() && rt.is_finite() => ((Some(l), Some(rt)), "profile"),
+        _ => (
+            (r.get("contact_angle_left"), r.get("contact_angle_right")),
+            "circle",
+        ),
+    };
     let mut m = s.serialize_map(None)?;
     for (k, v) in &r.values {
         m.serialize_entry(k, &num(*v))?;
@@ -114,6 +126,7 @@ fn serialize_final<S: serde::Serializer>(r: &Record, s: S) -> Result<S::Ok, S::E
         let mut o = serde_json::Map::new();
         o.insert("left".into(), serde_json::json!(num(l)));
         o.insert("right".into(), serde_json::json!(num(rt)));
+        o.insert("fit".into(), serde_json::json!(fit));
         m.serialize_entry("contact_angle_deg", &o)?;
     }
     m.end()

@@ -342,7 +342,7 @@ fn build(plan: Plan) -> Vec<CaseSpec> {
             format!("sessile-gravity-bond-{bond}"),
             *bond,
             res.clone(),
-            " (angles: the local ones at the contact lines)",
+            " (angles and base width: the Young-Laplace profile fitted to each half of the interface, drop-shape analysis)",
             sweep.clone(),
         )
     }));

@@ -228,6 +228,7 @@ fn sessile_drop_spreads_from_90_to_60() {
     let v = serde_json::to_value(&s).unwrap();
     let l = v["final"]["contact_angle_deg"]["left"].as_f64().unwrap();
     assert!((l - 60.0).abs() < 2.3, "{l}");
+    assert_eq!(v["final"]["contact_angle_deg"]["fit"], "circle");
 }
 
 #[test]
@@ -423,6 +424,8 @@ fn contact_angles_and_depth_of_exact_container_arcs() {
         let depth = (1.0 - theta.sin()) / (2.0 * theta.cos());
         let (rec, cv) = record(&mut sim);
         let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
+        // Without gravity no drop-shape fit and none of its columns.
+        assert!(rec.get("contact_angle_profile_left").is_none());
         let d = cv.measured.get("meniscus_depth").expect("depth");
         eprintln!(
             "container arc {theta_deg}: left {:.3} right {:.3} local {:.3} / {:.3} depth {d:.5} ({depth:.5})",
@@ -494,9 +497,9 @@ fn local_angles_and_rise_of_exact_menisci_under_gravity() {
         );
         let mut sim = meniscus::engine::simulation::Simulation::new(&scene).expect("scene");
         let theta = theta_deg.to_radians();
-        // The exact profile (cases::gravity_profile, whose end is unit-tested against the
+        // The exact profile (engine::drop_shape::gravity_profile, whose end is unit-tested against the
         // depth the errors use), dense enough that the distance to it is phi's to 1e-4 W.
-        let half = meniscus::cases::gravity_profile(0.1, 1.0, theta, 4000);
+        let half = meniscus::engine::drop_shape::gravity_profile(0.1, 1.0, theta, 4000);
         // The curve across the gap, mid-gap level 0.28 W; liquid (phi > 0) below it.
         let level = 0.28;
         let mut curve: Vec<[f64; 2]> = half
@@ -572,6 +575,152 @@ fn local_angles_and_rise_of_exact_menisci_under_gravity() {
             e("contact_angle_depth").abs() < tol_depth_angle,
             "{theta_deg}: {}",
             e("contact_angle_depth")
+        );
+    }
+}
+
+/// The sessile-drop preset at `theta_deg`, `bond` and R0/dx `resolution` (density ratio 10,
+/// the validation cases' sessile-gravity-*) with its exact Young-Laplace shape of the same area
+/// set as phi (signed distance, positive inside; wall particles by their distance to the
+/// profile, inside below its base), the phases from it; returns the simulation (without the
+/// preset's validation case unless `case`).
+fn exact_sessile_drop_under_gravity(
+    theta_deg: f64,
+    bond: f64,
+    resolution: f64,
+    case: bool,
+) -> meniscus::engine::simulation::Simulation {
+    let mut scene = super::support::preset(
+        "sessile-drop",
+        &[
+            ("theta", &theta_deg.to_string()),
+            ("bond", &bond.to_string()),
+            ("density_out", "0.1"),
+            ("resolution", &resolution.to_string()),
+        ],
+    );
+    if !case {
+        scene.case = None;
+    }
+    let mut sim = meniscus::engine::simulation::Simulation::new(&scene).expect("scene");
+    // R0 = 1, the half-disc's area; l_c^2 = R0^2 / Bond.
+    let (area, lc2) = (0.5 * std::f64::consts::PI, 1.0 / bond);
+    let theta = theta_deg.to_radians();
+    let [b, x_end, height] =
+        meniscus::engine::drop_shape::young_laplace_shape(area, lc2, theta, 1.0).expect("a shape");
+    let (half, psi) =
+        meniscus::engine::drop_shape::young_laplace_profile(b, lc2, height).expect("a profile");
+    assert!((psi - theta).abs() < 1e-6, "{psi} vs {theta}");
+    let (dom, xc) = (sim.domain, 0.5 * (sim.domain.min[0] + sim.domain.max[0]));
+    let y0 = dom.min[1];
+    // The closed outline: the left half from its wall point to the apex, the right half down.
+    let mut poly: Vec<[f64; 2]> = half
+        .iter()
+        .rev()
+        .map(|p| [xc - p[0], y0 + height - p[1]])
+        .collect();
+    poly.extend(half.iter().skip(1).map(|p| [xc + p[0], y0 + height - p[1]]));
+    let inside = |q: [f64; 2]| -> bool {
+        if q[1] < y0 {
+            return (q[0] - xc).abs() < x_end;
+        }
+        // Even-odd rule, the wall closing the outline.
+        let mut c = false;
+        for k in 0..poly.len() {
+            let (a, e) = (poly[k], poly[(k + 1) % poly.len()]);
+            if (a[1] > q[1]) != (e[1] > q[1])
+                && q[0] < a[0] + (q[1] - a[1]) / (e[1] - a[1]) * (e[0] - a[0])
+            {
+                c = !c;
+            }
+        }
+        c
+    };
+    for i in 0..sim.parts.len() {
+        let q = sim.parts.x[i];
+        let d = poly
+            .windows(2)
+            .map(|s| {
+                let (a, e) = (s[0], s[1]);
+                let (dx, dy) = (e[0] - a[0], e[1] - a[1]);
+                let t = (((q[0] - a[0]) * dx + (q[1] - a[1]) * dy) / (dx * dx + dy * dy))
+                    .clamp(0.0, 1.0);
+                (a[0] + t * dx - q[0]).powi(2) + (a[1] + t * dy - q[1]).powi(2)
+            })
+            .fold(f64::INFINITY, f64::min)
+            .sqrt();
+        let phi = if inside(q) { d } else { -d };
+        sim.parts.phi[i] = phi;
+        if i >= sim.parts.n_wall {
+            sim.parts.phase[i] = u8::from(phi > 0.0);
+        }
+    }
+    sim
+}
+
+#[test]
+fn angles_and_widths_of_exact_drops_under_gravity() {
+    // The exact Young-Laplace drop (CASES.md's first integral, density ratio 10) set as phi
+    // before any dynamics: what the measurements read on the answer itself. The profile
+    // family fitted to each half (drop-shape analysis, the case's angles and width under
+    // gravity since session 44) reads every drop here within 0.07 deg and its base within
+    // 0.12 %. The local angles (a circle through the crossings within 2 h of the wall) and the
+    // interface's own wall points are biased where the curvature changes along the wall's 2 h:
+    // local -0.49 / -0.47 deg at Bond 1 and 90 deg, +6.1 / +5.8 at 30, -14.0 / -13.6 at 150;
+    // at Bond 10 (R0/dx 16) +3.5 / +3.4 at 60, -1.7 / -1.7 at 90 (-2.5 at R0/dx 12), -7.9 /
+    // -7.7 at 120; their base -0.9 % at 30 deg, +6.5 % at 150. Those bounds hold where they
+    // are today.
+    use meniscus::engine::diagnostics::record;
+    for (theta_deg, bond, resolution, tol_local, tol_width_local) in [
+        (90.0f64, 1.0f64, 10.0f64, 0.6, 0.0025),
+        (60.0, 10.0, 16.0, 3.6, 0.005),
+        (90.0, 10.0, 16.0, 1.8, 0.0025),
+        (120.0, 10.0, 16.0, 8.1, 0.003),
+        (90.0, 10.0, 12.0, 2.6, 0.0035),
+        (30.0, 1.0, 10.0, 6.3, 0.01),
+        (150.0, 1.0, 10.0, 14.1, 0.066),
+    ] {
+        let mut sim = exact_sessile_drop_under_gravity(theta_deg, bond, resolution, true);
+        let (rec, cv) = record(&mut sim);
+        let g = |k: &str| rec.get(k).unwrap_or(f64::NAN);
+        let e = |k: &str| cv.errors.get(k).unwrap_or(f64::NAN);
+        // The fit is the diagnostics' own: a scene without a case gets the same columns.
+        let mut bare = exact_sessile_drop_under_gravity(theta_deg, bond, resolution, false);
+        let (rec_bare, cv_bare) = record(&mut bare);
+        assert!(cv_bare.errors.values.is_empty());
+        for k in [
+            "contact_angle_profile_left",
+            "contact_angle_profile_right",
+            "base_width_profile",
+        ] {
+            assert_eq!(rec_bare.get(k), rec.get(k), "{k}");
+            assert!(g(k).is_finite(), "{k}");
+        }
+        eprintln!(
+            "exact drop {theta_deg} Bond {bond} R0/dx {resolution}: fitted {:+.3} / {:+.3}, local {:+.3} / {:+.3}, width profile {:+.4} local {:+.4}, height {:+.4}, area {:+.4}",
+            e("contact_angle_left"),
+            e("contact_angle_right"),
+            g("contact_angle_local_left") - theta_deg,
+            g("contact_angle_local_right") - theta_deg,
+            e("base_width"),
+            e("base_width_local"),
+            e("height"),
+            e("liquid_area"),
+        );
+        let at = format!("{theta_deg} deg, Bond {bond}, R0/dx {resolution}");
+        for k in ["contact_angle_left", "contact_angle_right"] {
+            assert!(e(k).abs() < 0.1, "{at}: fitted {k} {}", e(k));
+        }
+        assert!(e("base_width").abs() < 0.002, "{at}: {}", e("base_width"));
+        assert!(e("height").abs() < 1e-3, "{at}: height {}", e("height"));
+        assert!(e("liquid_area").abs() < 0.003, "{at}: {}", e("liquid_area"));
+        for k in ["contact_angle_local_left", "contact_angle_local_right"] {
+            assert!(e(k).abs() < tol_local, "{at}: {k} {}", e(k));
+        }
+        assert!(
+            e("base_width_local").abs() < tol_width_local,
+            "{at}: {}",
+            e("base_width_local")
         );
     }
 }
@@ -1139,6 +1288,10 @@ fn sessile_drop_at_bond_1_takes_the_young_laplace_shape() {
     // condition's (the preset's scheme until session 23). The preset's force scheme: local
     // angles +0.84 / +0.02 deg, width -1.35 %, height +0.78 %, contour area -0.11 % (the 2 %
     // and 3 % targets met; the width outside this test's bound).
+    // Since session 44 the errors' angles and width are those of the Young-Laplace profile
+    // fitted to each half (drop-shape analysis; it reads the exact drop within 0.02 deg where
+    // the local angles read -0.49 / -0.47 deg, test angles_and_widths_of_exact_drops_under_
+    // gravity): -1.33 / -1.56 deg, width +1.27 %; the local readings keep their bounds.
     let s = run_sessile(&[
         ("theta", "90"),
         ("bond", "1"),
@@ -1150,9 +1303,12 @@ fn sessile_drop_at_bond_1_takes_the_young_laplace_shape() {
     super::support::assert_errors_within(
         &s,
         &[
-            ("contact_angle_left", 1.0),
-            ("contact_angle_right", 1.5),
-            ("base_width", 0.012),
+            ("contact_angle_local_left", 1.0),
+            ("contact_angle_local_right", 1.5),
+            ("base_width_local", 0.012),
+            ("contact_angle_left", 1.5),
+            ("contact_angle_right", 1.7),
+            ("base_width", 0.014),
             ("height", 0.012),
             ("liquid_area", 0.006),
         ],
@@ -1166,6 +1322,8 @@ fn force_contact_line_under_gravity_at_60_degrees() {
     // angles -0.99 / -2.26, -0.38 / -0.01, +0.19 / +0.36 deg; width +0.68, -0.87, -0.90 %;
     // height +0.80, +1.08, +0.94 %; contour area +0.59, +0.55, +0.47 %. The default scheme:
     // -6.7 / -4.2, +1.7 / +2.9, +9.4 / -4.2 deg, height -3.3, +1.1, +6.1 %. Seed 0 here.
+    // The fitted Young-Laplace profile (the errors' angles and width since session 44), seed
+    // 0: +0.52 / +0.54 deg, width -0.21 %.
     let s = run_sessile(&[
         ("theta", "60"),
         ("bond", "1"),
@@ -1179,9 +1337,12 @@ fn force_contact_line_under_gravity_at_60_degrees() {
     super::support::assert_errors_within(
         &s,
         &[
-            ("contact_angle_left", 1.5),
-            ("contact_angle_right", 2.8),
-            ("base_width", 0.012),
+            ("contact_angle_local_left", 1.5),
+            ("contact_angle_local_right", 2.8),
+            ("base_width_local", 0.012),
+            ("contact_angle_left", 0.8),
+            ("contact_angle_right", 0.8),
+            ("base_width", 0.005),
             ("height", 0.012),
             ("liquid_area", 0.008),
         ],
@@ -1199,6 +1360,8 @@ fn water_air_drop_of_1_mm_under_gravity() {
     // -1.43 / -0.71 deg (circle fit 57.9 / 58.1 deg), contour area -0.22 %: the unshifted
     // scheme. The drop still oscillates at 5 capillary times (height 0.766 - 0.788 mm over the
     // last three), so the figure is read at a phase of that oscillation.
+    // The fitted Young-Laplace profile (the errors' angles and width since session 44):
+    // -0.04 / +0.05 deg, width -0.09 %; the preset's scheme below +0.14 / +0.15 deg, -0.19 %.
     let mut sets = vec![("bond", "0.136")];
     sets.extend_from_slice(UNSHIFTED);
     let s = water_air_sessile("60", &sets);
@@ -1206,9 +1369,10 @@ fn water_air_drop_of_1_mm_under_gravity() {
         &s,
         &[
             ("height", 0.003),
-            ("base_width", 0.005),
-            ("contact_angle_left", 2.0),
-            ("contact_angle_right", 2.0),
+            ("base_width_local", 0.005),
+            ("base_width", 0.003),
+            ("contact_angle_left", 0.3),
+            ("contact_angle_right", 0.3),
             ("liquid_area", 0.003),
         ],
     );
@@ -1216,6 +1380,14 @@ fn water_air_drop_of_1_mm_under_gravity() {
     for k in ["contact_angle_local_left", "contact_angle_local_right"] {
         let a = v["final"][k].as_f64().expect(k);
         assert!((a - 60.0).abs() < 2.0, "{k} {a}");
+    }
+    // Under gravity the summary's angles are the fitted profile's (the circle's read 57.9 /
+    // 58.1 deg here).
+    let angles = &v["final"]["contact_angle_deg"];
+    assert_eq!(angles["fit"], "profile");
+    for k in ["left", "right"] {
+        let a = angles[k].as_f64().expect(k);
+        assert!((a - 60.0).abs() < 0.3, "{k} {a}");
     }
     // The preset's scheme (the contact-line force scheme, shifting 0.1, tau 0.01). Measured:
     // height +0.04 %, width -0.58 %, local angles -0.06 / -0.06 deg, contour area -0.12 %
@@ -1226,9 +1398,12 @@ fn water_air_drop_of_1_mm_under_gravity() {
         &s,
         &[
             ("height", 0.017),
-            ("base_width", 0.014),
-            ("contact_angle_left", 1.2),
-            ("contact_angle_right", 0.6),
+            ("base_width_local", 0.014),
+            ("contact_angle_local_left", 1.2),
+            ("contact_angle_local_right", 0.6),
+            ("base_width", 0.005),
+            ("contact_angle_left", 0.4),
+            ("contact_angle_right", 0.4),
             ("liquid_area", 0.003),
         ],
     );
