@@ -1,6 +1,7 @@
 //! Engine benchmarks (`cargo bench`): the memory bandwidth of this machine (a STREAM-like
 //! triad), neighbour search, stencil build, the pressure system's products and preconditioner,
-//! and the whole step, on a two-phase static drop at several particle counts.
+//! and the whole step, on a two-phase static drop at several particle counts; one output record
+//! of a sessile drop with and without gravity (the drop-shape fit's cost).
 //! Particle-steps per second = particles / (seconds per step).
 //!
 //! `MENISCUS_BENCH_SIZES="10000,100000"` chooses the sizes (default 2 500 and 10 000). Before the
@@ -193,5 +194,35 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, bench);
+/// A sessile drop (90 deg half-disc, density ratio 10, R0/dx `res`) at Bond number `bond`.
+fn sessile_scene(bond: f64, res: f64) -> meniscus::Scene {
+    let mut p = BTreeMap::new();
+    p.insert("theta".to_string(), serde_json::json!(90));
+    p.insert("bond".to_string(), serde_json::json!(bond));
+    p.insert("density_out".to_string(), serde_json::json!(0.1));
+    p.insert("resolution".to_string(), serde_json::json!(res));
+    presets::build("sessile-drop", &p).expect("preset")
+}
+
+/// One output record of a sessile drop without gravity and at Bond 10 (the validation case
+/// sessile-gravity-bond-10 at its start): the difference is the drop-shape fit under gravity
+/// (engine::drop_shape, the Young-Laplace profile fitted to each half).
+fn bench_record(c: &mut Criterion) {
+    let mut g = c.benchmark_group("record");
+    g.sample_size(10)
+        .measurement_time(Duration::from_secs(5))
+        .warm_up_time(Duration::from_secs(1));
+    for res in [10.0, 16.0] {
+        for bond in [0.0, 10.0] {
+            let mut sim = Simulation::new(&sessile_scene(bond, res)).expect("starts");
+            let id = format!("sessile_bond_{bond}_r0dx_{res}");
+            g.bench_function(id, |b| {
+                b.iter(|| meniscus::engine::diagnostics::record(black_box(&mut sim)))
+            });
+        }
+    }
+    g.finish();
+}
+
+criterion_group!(benches, bench, bench_record);
 criterion_main!(benches);
