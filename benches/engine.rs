@@ -204,17 +204,23 @@ fn sessile_scene(bond: f64, res: f64) -> meniscus::Scene {
     presets::build("sessile-drop", &p).expect("preset")
 }
 
-/// One output record of a sessile drop without gravity and at Bond 10 (the validation case
-/// sessile-gravity-bond-10 at its start): the difference is the drop-shape fit under gravity
-/// (engine::drop_shape, the Young-Laplace profile fitted to each half).
+/// One output record of a sessile drop (the half-disc) without gravity and at Bond 1 (l_c = R0):
+/// the difference is the drop-shape fit under gravity (engine::drop_shape, the Young-Laplace
+/// profile fitted to each half). Not Bond 10: no equilibrium drop there is taller than 2 l_c =
+/// 0.63 R0, so the half-disc has no profile to fit (the fit gives up, NaN).
 fn bench_record(c: &mut Criterion) {
     let mut g = c.benchmark_group("record");
     g.sample_size(10)
         .measurement_time(Duration::from_secs(5))
         .warm_up_time(Duration::from_secs(1));
     for res in [10.0, 16.0] {
-        for bond in [0.0, 10.0] {
+        for bond in [0.0, 1.0] {
             let mut sim = Simulation::new(&sessile_scene(bond, res)).expect("starts");
+            let (r, _) = meniscus::engine::diagnostics::record(&mut sim);
+            let fitted = r
+                .get("contact_angle_profile_left")
+                .is_some_and(f64::is_finite);
+            assert_eq!(fitted, bond > 0.0, "the fit runs under gravity only");
             let id = format!("sessile_bond_{bond}_r0dx_{res}");
             g.bench_function(id, |b| {
                 b.iter(|| meniscus::engine::diagnostics::record(black_box(&mut sim)))
