@@ -838,6 +838,7 @@ impl Simulation {
                     band,
                     self.h,
                     self.scene.scheme.reinit_relaxation,
+                    self.scene.scheme.reinit_support,
                     (tol > 0.0).then_some((&mut self.interface.zero_level, tol)),
                 );
                 self.totals.reinitialised += k as u64;

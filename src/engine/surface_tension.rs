@@ -223,7 +223,11 @@ impl Interface {
 /// (or refused, hence kept) value differs from its distance to the sampled zero level
 /// ([`ZeroLevel`]) by more than tol takes that distance instead, and a closest point farther
 /// than h / 2 from every fluid particle is refused.
+/// With `support` (`scheme.reinit_support`) a closest point is refused unless a fluid particle
+/// of the other sign lies within h of it or within |x_i - q| + h of x_i: a level with particles
+/// of one sign only around it is a zero of the model, not the interface.
 /// Returns the number of particles re-initialised.
+#[allow(clippy::too_many_arguments)]
 pub fn reinitialise(
     parts: &mut Particles,
     nb: &Neighbours,
@@ -231,6 +235,7 @@ pub fn reinitialise(
     band: f64,
     h: f64,
     relaxation: f64,
+    support: bool,
     check: Option<(&mut ZeroLevel, f64)>,
 ) -> usize {
     let n = parts.len();
@@ -297,7 +302,7 @@ pub fn reinitialise(
     };
     let mut updated: Vec<Option<f64>> = (0..n)
         .into_par_iter()
-        .map(|i| {
+        .map_init(CloudSearch::default, |scratch, i| {
             if i < nw {
                 return None;
             }
@@ -348,6 +353,24 @@ pub fn reinitialise(
             if !dist.is_finite() || dist > 2.0 * band || !ok || !on_level || !small {
                 return None;
             }
+            // An interface at distance d from x_i has particles of the other sign next to it,
+            // so within d + h of x_i (for a level extended through a wall, next to its contact
+            // point). A zero that only the model has (a one-sided fit next to a wall, far from
+            // the interface) would otherwise take up to a quarter off |phi| at every
+            // re-initialisation: under gravity (re-initialised every other step) the gas along
+            // the floor ratcheted to phi = 0 within 2 s, which seeded false contact points and
+            // let the line go (Bond 10, issue #4 note, session 45). First the cheap test at the
+            // foot, then a search of the cloud around x_i.
+            let at_foot = !support
+                || phi[j] * phi[i] < 0.0
+                || nb.range(j).any(|e| {
+                    let k = nb.index[e] as usize;
+                    let o = [d[0] - nb.offset[e][0], d[1] - nb.offset[e][1]];
+                    k >= nw && phi[k] * phi[i] < 0.0 && o[0] * o[0] + o[1] * o[1] <= h * h
+                });
+            if !at_foot && !other_sign_within(nb, &phi, nw, i, dist + h, scratch) {
+                return None;
+            }
             Some(if phi[i] >= 0.0 {
                 dist.max(1e-12 * band)
             } else {
@@ -385,6 +408,51 @@ pub fn reinitialise(
         }
     }
     count
+}
+
+/// Scratch of [`other_sign_within`]: the search front and the particles seen.
+#[derive(Default)]
+struct CloudSearch {
+    front: Vec<(u32, Vec2)>,
+    seen: std::collections::HashSet<u32>,
+}
+
+/// Whether a fluid particle whose phi has the other sign than phi_i lies within `radius` of
+/// fluid particle i: a breadth-first search along the neighbour lists, through the fluid
+/// particles within `radius` (offsets summed along the lists, so periodic sides need nothing).
+fn other_sign_within(
+    nb: &Neighbours,
+    phi: &[f64],
+    nw: usize,
+    i: usize,
+    radius: f64,
+    s: &mut CloudSearch,
+) -> bool {
+    let r2 = radius * radius;
+    s.front.clear();
+    s.seen.clear();
+    s.front.push((i as u32, [0.0; 2]));
+    s.seen.insert(i as u32);
+    let mut head = 0;
+    while head < s.front.len() {
+        let (c, oc) = s.front[head];
+        head += 1;
+        for e in nb.range(c as usize) {
+            let k = nb.index[e] as usize;
+            if k < nw {
+                continue;
+            }
+            let o = [oc[0] + nb.offset[e][0], oc[1] + nb.offset[e][1]];
+            if o[0] * o[0] + o[1] * o[1] > r2 || !s.seen.insert(k as u32) {
+                continue;
+            }
+            if phi[k] * phi[i] < 0.0 {
+                return true;
+            }
+            s.front.push((k as u32, o));
+        }
+    }
+    false
 }
 
 /// Distances to the sampled zero level of phi, reused across steps (scratch of

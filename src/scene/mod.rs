@@ -368,6 +368,16 @@ pub struct Scheme {
     /// unchecked preset breaks up (issue #4 note, session 29).
     #[serde(default)]
     pub reinit_check: f64,
+    /// Refuse a re-initialisation's closest point that no fluid particle of the other sign
+    /// supports: an interface at distance d from a particle has such particles within d + h of
+    /// it. On (the default), a zero that only a one-sided model next to a wall has can no longer
+    /// ratchet phi towards zero a quarter at a time: under gravity the gas along the floor went
+    /// to phi = 0 within 2 s, seeded false contact points and a Bond 10 puddle spread to 51 /
+    /// 66 deg instead of holding 90 (issue #4 note, session 45). Off is the re-initialisation
+    /// before session 45, kept for comparison: the extended contact-line scheme reaches 30 deg
+    /// only with it off (the collapsing gas phi ahead of the line leads the line on).
+    #[serde(default = "default_true")]
+    pub reinit_support: bool,
     /// Particle-shifting coefficient C (METHOD.md 5c found 0.5 for a high-density-ratio drop);
     /// 0, the default, leaves the particles Lagrangian. Shifting stabilises clumping clouds but
     /// its first-order field transfer adds dissipation (a Taylor-Green vortex decays 1-4 % too
@@ -507,6 +517,7 @@ impl Default for Scheme {
             reinit_threshold: default_reinit(),
             reinit_relaxation: default_reinit_relaxation(),
             reinit_check: 0.0,
+            reinit_support: true,
             viscous: ViscousForm::default(),
             velocity_filter: 0.0,
             pressure_stabilisation: default_pressure_stabilisation(),

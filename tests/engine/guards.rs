@@ -140,6 +140,9 @@ fn projection_guard_resolves_a_runaway_velocity_part() {
             ("scheme.contact_line", "\"force\""),
             ("scheme.shifting", "0.1"),
             ("scheme.pressure_stabilisation", "0.01"),
+            // The re-initialisation of the recorded run: with the support test (the default
+            // since session 45) this run takes another path and never meets the mode.
+            ("scheme.reinit_support", "false"),
         ],
     );
     scene.time.end = 1.5;

@@ -378,8 +378,17 @@ fn reinitialisation_checked_against_the_sampled_zero_level_repairs_a_collapsed_p
 
     // Uncorrupted: identical with and without the check.
     let (mut a, mut b) = (clean.clone(), clean.clone());
-    reinitialise(&mut a, &nb, &st, band, h, 1.0, None);
-    reinitialise(&mut b, &nb, &st, band, h, 1.0, Some((&mut zl, 0.5 * dx)));
+    reinitialise(&mut a, &nb, &st, band, h, 1.0, true, None);
+    reinitialise(
+        &mut b,
+        &nb,
+        &st,
+        band,
+        h,
+        1.0,
+        true,
+        Some((&mut zl, 0.5 * dx)),
+    );
     assert_eq!(a.phi, b.phi, "the check must leave a good level set alone");
 
     let hit: Vec<usize> = (nw..clean.len())
@@ -396,7 +405,7 @@ fn reinitialisation_checked_against_the_sampled_zero_level_repairs_a_collapsed_p
             .fold(0.0f64, f64::max)
     };
     let (mut plain, mut checked) = (bad.clone(), bad.clone());
-    reinitialise(&mut plain, &nb, &st, band, h, 1.0, None);
+    reinitialise(&mut plain, &nb, &st, band, h, 1.0, true, None);
     reinitialise(
         &mut checked,
         &nb,
@@ -404,6 +413,7 @@ fn reinitialisation_checked_against_the_sampled_zero_level_repairs_a_collapsed_p
         band,
         h,
         1.0,
+        true,
         Some((&mut zl, 0.5 * dx)),
     );
     let (e_plain, e_checked) = (worst(&plain.phi), worst(&checked.phi));

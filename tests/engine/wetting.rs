@@ -1102,7 +1102,14 @@ fn extended_contact_line_spreads_to_30_degrees_over_seeds() {
     // 20.8 / 20.3). Extended (measured): 1.4, 11.0, 1.6 deg; contour area +1.2, +2.4,
     // +4.7 % (target 1 %, NOT met: the particles keep their area, the c~ = 0.5 contour of a
     // cap 5.6 dx thick, under 2 h, reads it thick).
-    check_extended("30", 3, 2.0, 2, 0.05);
+    // With the re-initialisation before session 45 (`reinit_support` false): with the support
+    // test, the default since, the same runs stall 9.2 / 9.9 / 12.0 deg short (area +3.8 / +4.8
+    // / +4.2 %): here the gas phi ahead of the line collapsing along the floor led the line on.
+    let sets = &[
+        ("scheme.pressure_stabilisation", "0"),
+        ("scheme.reinit_support", "false"),
+    ];
+    check_over_seeds("extended", "30", 0..3, sets, 2.0, 2, 0.05);
 }
 
 /// The contact-line force scheme's settings in these tests: the stabilised projection (tau
@@ -1130,8 +1137,15 @@ fn force_contact_line_spreads_to_30_degrees_over_seeds() {
     // Measured over seeds 0..2: 2.85, 1.57, 1.62 deg; contour area +0.94, +1.48, +2.15 % (the
     // 1 % target NOT met in two: a cap 5.6 dx thick, under 2 h, reads thick by its c~ = 0.5
     // contour). Default: stalls 20-25 deg short; extended: 1.4, 11.0, 1.6 deg.
-    let runs = check_over_seeds("force", "30", 0..3, FORCE_SETS, 2.0, 2, 0.025);
+    // These with the re-initialisation before session 45 (`reinit_support` false). With the
+    // support test (the default since, second part) the same seeds read 2.45, 1.35, 4.06 deg,
+    // contour area +1.56, +1.74, +3.43 %: the gas phi ahead of the line no longer collapses
+    // along the floor, and that collapse had led the line on (the extended scheme loses more).
+    let old = [FORCE_SETS[0], ("scheme.reinit_support", "false")];
+    let runs = check_over_seeds("force", "30", 0..3, &old, 2.0, 2, 0.025);
     assert!(runs.iter().all(|r| r.0 < 3.0), "{runs:?}");
+    let runs = check_over_seeds("force", "30", 0..3, FORCE_SETS, 2.5, 2, 0.036);
+    assert!(runs.iter().all(|r| r.0 < 4.3), "{runs:?}");
 }
 
 #[test]
@@ -1324,6 +1338,11 @@ fn force_contact_line_under_gravity_at_60_degrees() {
     // -6.7 / -4.2, +1.7 / +2.9, +9.4 / -4.2 deg, height -3.3, +1.1, +6.1 %. Seed 0 here.
     // The fitted Young-Laplace profile (the errors' angles and width since session 44), seed
     // 0: +0.52 / +0.54 deg, width -0.21 %.
+    // Measured with the re-initialisation before session 45 (`reinit_support` false). With the
+    // support test (the default since) the same run reads +0.49 / +0.87 deg, width -0.32 %,
+    // height +0.94 %, contour area +0.69 %: the drop is still spreading at t = 6 (the angles
+    // fell 0.6 deg over the last 1.5 s in both), and the two part at the level of a seed's
+    // change (seeds 0..2 above spread by 2 deg).
     let s = run_sessile(&[
         ("theta", "60"),
         ("bond", "1"),
@@ -1333,6 +1352,7 @@ fn force_contact_line_under_gravity_at_60_degrees() {
         ("scheme.contact_line", "\"force\""),
         ("scheme.shifting", "0.1"),
         ("scheme.pressure_stabilisation", "0.01"),
+        ("scheme.reinit_support", "false"),
     ]);
     super::support::assert_errors_within(
         &s,
@@ -1344,6 +1364,71 @@ fn force_contact_line_under_gravity_at_60_degrees() {
             ("contact_angle_right", 0.8),
             ("base_width", 0.005),
             ("height", 0.012),
+            ("liquid_area", 0.008),
+        ],
+    );
+}
+
+#[test]
+fn a_bond_10_puddle_comes_to_rest_and_the_gas_phi_keeps_its_distance() {
+    // Bond 10, 90 deg, density ratio 10, from the half-disc, R0/dx 12 (l_c 3.8 spacings, warned
+    // unresolved), the preset's force scheme, 3 reference times. Before session 45 the closest-
+    // point re-initialisation (every other step here) took up to a quarter off |phi| towards
+    // zeros that only the one-sided models next to the floor had: the gas along the floor
+    // ratcheted to phi = 0 from t = 1, the wall phi extrapolated from it changed sign far
+    // from the drop, and from t = 1.8 the line force at those false contact points drove the
+    // puddle (`reinit_support` false, measured: kinetic energy 0.025 J/m at the end, 171 wall
+    // particles in slip, fitted left angle -22.8 deg, width +17.5 %, contour area +7.4 %; at
+    // R0/dx 16 over 12 reference times it spread to 51 / 66 deg). With the support test
+    // (measured): 3.9e-5 J/m, 44 in slip, fitted angles +5.01 / +6.20 deg, width -4.18 %, height
+    // +5.09 %, contour area +0.68 % (the 2 and 3 % targets missed at this l_c; R0/dx 16 over 12
+    // reference times: +1.70 / +1.49 deg, width -1.01 %, height +2.41 %), and no gas particle
+    // more than 2 h from the liquid below 0.78 of its distance minus h (before: phi = 0).
+    use meniscus::engine::run::Status;
+    let scene = super::support::preset(
+        "sessile-drop",
+        &[
+            ("theta", "90"),
+            ("bond", "10"),
+            ("density_out", "0.1"),
+            ("resolution", "12"),
+            ("end_times", "3"),
+        ],
+    );
+    let (s, records, sim) = run_scene(&scene);
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    let last = records.last().expect("records");
+    let ke = last.get("kinetic_energy").expect("kinetic_energy");
+    let slipping = last.get("wall_slipping").expect("wall_slipping");
+    let h = scene.smoothing_factor * scene.spacing;
+    let p = &sim.parts;
+    let liquid: Vec<[f64; 2]> = (p.n_wall..p.len())
+        .filter(|&i| p.phase[i] != 0)
+        .map(|i| p.x[i])
+        .collect();
+    let worst = (p.n_wall..p.len())
+        .filter(|&i| p.phase[i] == 0)
+        .filter_map(|i| {
+            let d = liquid
+                .iter()
+                .map(|y| ((y[0] - p.x[i][0]).powi(2) + (y[1] - p.x[i][1]).powi(2)).sqrt())
+                .fold(f64::INFINITY, f64::min);
+            (d > 2.0 * h).then(|| p.phi[i].abs() / (d - h))
+        })
+        .fold(f64::INFINITY, f64::min);
+    eprintln!(
+        "Bond 10 puddle: KE {ke:.3e} J/m, {slipping} wall particles in slip, gas |phi| / (d - h) at least {worst:.3}"
+    );
+    assert!(ke < 2e-4, "kinetic energy {ke}");
+    assert!(slipping < 60.0, "{slipping} wall particles in slip");
+    assert!(worst > 0.7, "gas phi collapsed: |phi| / (d - h) = {worst}");
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 5.5),
+            ("contact_angle_right", 6.7),
+            ("base_width", 0.045),
+            ("height", 0.055),
             ("liquid_area", 0.008),
         ],
     );
