@@ -829,17 +829,20 @@ impl Simulation {
                     }));
             }
             if self.interface.phi_gradient_deviation > self.scene.scheme.reinit_threshold {
-                let band = 3.5 * self.h;
-                let tol = self.scene.scheme.reinit_check * self.dx;
+                let scheme = &self.scene.scheme;
+                let settings = super::surface_tension::Reinitialisation {
+                    band: 3.5 * self.h,
+                    h: self.h,
+                    relaxation: scheme.reinit_relaxation,
+                    support: scheme.reinit_support,
+                    check: scheme.reinit_check * self.dx,
+                };
                 let k = super::surface_tension::reinitialise(
                     &mut self.parts,
                     &self.nb,
                     &self.st,
-                    band,
-                    self.h,
-                    self.scene.scheme.reinit_relaxation,
-                    self.scene.scheme.reinit_support,
-                    (tol > 0.0).then_some((&mut self.interface.zero_level, tol)),
+                    &settings,
+                    &mut self.interface.zero_level,
                 );
                 self.totals.reinitialised += k as u64;
                 self.totals.reinitialisations += 1;

@@ -212,39 +212,57 @@ impl Interface {
     }
 }
 
+/// Settings of [`reinitialise`] (METHOD.md 5b).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reinitialisation {
+    /// Half-width (m) of the band re-initialised: the particles with |phi| / |grad phi| < band.
+    pub band: f64,
+    /// Smoothing length h (m).
+    pub h: f64,
+    /// Relaxation beta: only that fraction of the correction is applied,
+    /// phi_i <- phi_i + beta (d_i - phi_i) (`scheme.reinit_relaxation`; 1 = the full distance).
+    pub relaxation: f64,
+    /// Refuse a closest point q unless a fluid particle of the other sign lies within h of q or
+    /// within |x_i - q| + h of x_i (`scheme.reinit_support`): a level with particles of one
+    /// sign only around it is a zero of the model, not the interface.
+    pub support: bool,
+    /// Tolerance tol (m) of the check against the sampled zero level (`scheme.reinit_check`
+    /// times dx; 0 = no check). With it, every particle of the band whose new (or refused, hence
+    /// kept) value differs from its distance to the sampled zero level ([`ZeroLevel`]) by more
+    /// than tol takes that distance instead, and a closest point farther than h / 2 from every
+    /// fluid particle is refused.
+    pub check: f64,
+}
+
 /// Re-initialise phi as a signed distance by closest-point projection (METHOD.md 5b), on the
 /// particles with |phi| / |grad phi| < `band`: starting from q = x - phi grad phi / |grad phi|^2,
 /// Newton steps on the quadratic Taylor model of phi at the particle nearest to q (found by a walk
 /// along the neighbour lists) move q onto the zero level, alternating with moves of q along the
 /// level towards the foot of x. Then phi_i = sign(phi_i) |x_i - q|: a sign never changes.
-/// With `relaxation` beta < 1 only that fraction of the correction is applied,
-/// phi_i <- phi_i + beta (d_i - phi_i) (`scheme.reinit_relaxation`).
-/// With `check` = (scratch, tol) (`scheme.reinit_check`), every particle of the band whose new
-/// (or refused, hence kept) value differs from its distance to the sampled zero level
-/// ([`ZeroLevel`]) by more than tol takes that distance instead, and a closest point farther
-/// than h / 2 from every fluid particle is refused.
-/// With `support` (`scheme.reinit_support`) a closest point is refused unless a fluid particle
-/// of the other sign lies within h of it or within |x_i - q| + h of x_i: a level with particles
-/// of one sign only around it is a zero of the model, not the interface.
+/// The options of [`Reinitialisation`] (relaxation, check, support) refine this; `zero` is the
+/// check's scratch, untouched without it.
 /// Returns the number of particles re-initialised.
-#[allow(clippy::too_many_arguments)]
 pub fn reinitialise(
     parts: &mut Particles,
     nb: &Neighbours,
     st: &Stencils,
-    band: f64,
-    h: f64,
-    relaxation: f64,
-    support: bool,
-    check: Option<(&mut ZeroLevel, f64)>,
+    settings: &Reinitialisation,
+    zero: &mut ZeroLevel,
 ) -> usize {
+    let Reinitialisation {
+        band,
+        h,
+        relaxation,
+        support,
+        check,
+    } = *settings;
     let n = parts.len();
     let nw = parts.n_wall;
     let phi = parts.phi.clone();
     let x = &parts.x;
     // Part of the checked scheme: alone it changed the unchecked schemes' moving-line results
     // by up to 10 deg and made an unshifted 90 -> 120 deg dewetting diverge (session 30).
-    let in_cloud = check.is_some();
+    let in_cloud = check > 0.0;
     // Taylor model of every particle: value, gradient, Hessian.
     let model: Vec<[f64; 6]> = (0..n)
         .into_par_iter()
@@ -378,7 +396,8 @@ pub fn reinitialise(
             })
         })
         .collect();
-    if let Some((zero, tol)) = check {
+    if in_cloud {
+        let tol = check;
         // The closest-point result, or the carried value where it was refused, must agree with
         // the distance to the sampled zero level within `tol`; where it does not (a spurious
         // zero of a one-sided model next to a wall ratchets phi towards zero, measured under a

@@ -356,7 +356,7 @@ fn reinitialisation_checked_against_the_sampled_zero_level_repairs_a_collapsed_p
     use meniscus::engine::least_squares::Stencils;
     use meniscus::engine::neighbours::Neighbours;
     use meniscus::engine::particles::{domain_of, initial_particles, signed_distance};
-    use meniscus::engine::surface_tension::{reinitialise, ZeroLevel};
+    use meniscus::engine::surface_tension::{reinitialise, Reinitialisation, ZeroLevel};
 
     let scene = preset("static-drop", &[]);
     let dom = domain_of(&scene);
@@ -373,22 +373,23 @@ fn reinitialisation_checked_against_the_sampled_zero_level_repairs_a_collapsed_p
         .map(|&x| signed_distance(&scene, &dom, x))
         .collect();
     let nw = clean.n_wall;
-    let band = 3.5 * h;
+    let plain_settings = Reinitialisation {
+        band: 3.5 * h,
+        h,
+        relaxation: 1.0,
+        support: true,
+        check: 0.0,
+    };
+    let checked_settings = Reinitialisation {
+        check: 0.5 * dx,
+        ..plain_settings
+    };
     let mut zl = ZeroLevel::default();
 
     // Uncorrupted: identical with and without the check.
     let (mut a, mut b) = (clean.clone(), clean.clone());
-    reinitialise(&mut a, &nb, &st, band, h, 1.0, true, None);
-    reinitialise(
-        &mut b,
-        &nb,
-        &st,
-        band,
-        h,
-        1.0,
-        true,
-        Some((&mut zl, 0.5 * dx)),
-    );
+    reinitialise(&mut a, &nb, &st, &plain_settings, &mut zl);
+    reinitialise(&mut b, &nb, &st, &checked_settings, &mut zl);
     assert_eq!(a.phi, b.phi, "the check must leave a good level set alone");
 
     let hit: Vec<usize> = (nw..clean.len())
@@ -405,17 +406,8 @@ fn reinitialisation_checked_against_the_sampled_zero_level_repairs_a_collapsed_p
             .fold(0.0f64, f64::max)
     };
     let (mut plain, mut checked) = (bad.clone(), bad.clone());
-    reinitialise(&mut plain, &nb, &st, band, h, 1.0, true, None);
-    reinitialise(
-        &mut checked,
-        &nb,
-        &st,
-        band,
-        h,
-        1.0,
-        true,
-        Some((&mut zl, 0.5 * dx)),
-    );
+    reinitialise(&mut plain, &nb, &st, &plain_settings, &mut zl);
+    reinitialise(&mut checked, &nb, &st, &checked_settings, &mut zl);
     let (e_plain, e_checked) = (worst(&plain.phi), worst(&checked.phi));
     eprintln!(
         "collapsed band: worst |phi - d| plain {:.2} dx, checked {:.3} dx",
