@@ -659,8 +659,14 @@ impl Simulation {
             self.vstar[i][0] += dt * a[0];
             self.vstar[i][1] += dt * a[1];
         }
-        // Pressure (with the projection guard of a two-part pressure, pressure::projection).
+        // Pressure (with the projection guard of a two-part pressure, pressure::projection),
+        // its parts capped at the energy guard's limit: a part beyond it would end the run.
         let t0 = Instant::now();
+        let cap = match self.energy.as_ref() {
+            Some(budget) => 2.0 * budget.limit() / self.particle_area(),
+            None => f64::INFINITY,
+        };
+        self.projection.set_energy_cap(cap);
         let pres = {
             let inp = pressure_input!(self, dt);
             self.projection.solve(

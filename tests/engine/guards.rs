@@ -214,6 +214,42 @@ fn body_force_part_guard_keeps_a_150_degree_drop_at_rest() {
 }
 
 #[test]
+fn energy_cap_resolves_a_near_null_mode_under_a_balanced_body_force() {
+    use meniscus::engine::run::Status;
+    // The stiff suite's Bond 100 drop (90 deg, density ratio 10, R0/dx 8, 3 reference times):
+    // the capillary length is 0.82 spacings, so the puddle becomes a film a spacing thick, not a
+    // resolved shape (warned). Gravity is balanced by the pressure, so the body-force part of
+    // the projection keeps E(w_f) ~ 2e-3 E(dt S F / rho) in regular steps; at step 170
+    // (t = 0.79 s) a near-null mode gave it a gain of 285, under the ratio bound of 1000, and the
+    // run ended at the energy guard (kinetic energy 179 J/m against a limit of 115). The energy
+    // cap (a part that alone adds more than the energy guard lets through is solved again with
+    // stabilisation) re-solves that step: measured 1 retry, the run completes with a kinetic
+    // energy of 0.027 J/m at t = 3 s.
+    let scene = preset(
+        "sessile-drop",
+        &[
+            ("bond", "100"),
+            ("density_out", "0.1"),
+            ("end_times", "3"),
+            ("resolution", "8"),
+            ("theta", "90"),
+        ],
+    );
+    let (s, records, _) = super::support::run_scene(&scene);
+    assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
+    let last = records.last().expect("records");
+    let ke = last.get("kinetic_energy").expect("kinetic_energy");
+    let retries = last.get("projection_retries").expect("projection_retries");
+    eprintln!("Bond 100 film: KE {ke:.3e} J/m at the end, {retries} projection retries");
+    assert!(ke < 0.1, "{ke}");
+    let peak = records
+        .iter()
+        .filter_map(|r| r.get("kinetic_energy"))
+        .fold(0.0f64, f64::max);
+    assert!(peak < 20.0, "peak kinetic energy {peak}");
+}
+
+#[test]
 fn warnings_name_an_unresolved_capillary_length_a_lost_contact_line_and_lost_liquid() {
     use meniscus::engine::diagnostics::record;
     let codes = |sim: &Simulation| -> Vec<(String, Option<String>)> {

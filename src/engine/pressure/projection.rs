@@ -102,6 +102,10 @@ pub struct Projection {
     a_retry: Csr,
     b_retry: Vec<f64>,
     sol_retry: Vec<f64>,
+    /// The largest sum_i rho_i |w_i|^2 over fluid particles that the step's energy guard lets
+    /// through (kg/(m s^2): J/m over the area per particle; infinite: no cap),
+    /// [`Self::set_energy_cap`].
+    energy_cap: f64,
     assembly_seconds: f64,
 }
 
@@ -126,6 +130,7 @@ impl Projection {
             a_retry: Csr::default(),
             b_retry: Vec::new(),
             sol_retry: Vec::new(),
+            energy_cap: f64::INFINITY,
             assembly_seconds: 0.0,
         }
     }
@@ -304,6 +309,15 @@ impl Projection {
         Ok(())
     }
 
+    /// Cap the energy of a part's correction at `cap` = sum_i rho_i |w_i|^2 over the fluid
+    /// particles (2 K / particle area for the largest kinetic energy K the step's energy guard
+    /// lets through, guards.rs; infinite: no cap). A part that adds more than the cap,
+    /// E(w) - E(a) > cap (the exact projection adds nothing), is solved again like one over its
+    /// gain bound: left alone, it would end the run at the energy guard.
+    pub fn set_energy_cap(&mut self, cap: f64) {
+        self.energy_cap = cap;
+    }
+
     /// The energy gain of a part's correction when it exceeds the part's bound, else None.
     ///
     /// The exact projection onto solenoidal fields with no flow through the walls is orthogonal
@@ -321,6 +335,12 @@ impl Projection {
     ///   operator that a particle configuration brings close to singular showed a gain of 1.1e4
     ///   in one step (150 deg drop at rest, R0/dx 10, t = 6.4: kinetic energy 2.4e-5 -> 3.9 J/m,
     ///   the contact line kicked off; issue #4 note, session 24); bound [`FORCE_PART_GAIN_MAX`].
+    ///
+    /// A part that alone adds more than the energy guard's limit ([`Self::set_energy_cap`]) is
+    /// over the bound whatever its ratio: a balanced body force (a puddle under strong gravity,
+    /// E(w_f) ~ 2e-3 E(dt S F / rho) in regular steps) leaves a large E(dt S F / rho), so a
+    /// near-null mode at a gain of 285 passed the ratio bound and ended the run at the energy
+    /// guard (Bond 100, R0/dx 8, step 170; issue #7 note, session 46).
     ///
     /// Energies below a floor, speeds of 1e-3 dx / dt, are round-off of a fluid at rest.
     fn gain(
@@ -354,7 +374,7 @@ impl Projection {
             m += inp.rho[i];
         }
         let floor = m * (1e-3 * self.dx / dt).powi(2);
-        let bad = e1 > bound * e0 + floor || !e1.is_finite();
+        let bad = e1 > bound * e0 + floor || e1 - e0 > self.energy_cap || !e1.is_finite();
         bad.then(|| e1 / e0.max(f64::MIN_POSITIVE))
     }
 
