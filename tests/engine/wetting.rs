@@ -1031,10 +1031,20 @@ fn check_over_seeds(
 }
 
 /// `check_over_seeds` for `scheme.contact_line = "extended"`.
+/// The extended scheme's settings in these tests, as measured: shifting 0.1 without the
+/// stabilised projection.
+const EXTENDED_SETS: &[(&str, &str)] = &[("scheme.pressure_stabilisation", "0")];
+
 fn check_extended(theta: &str, seeds: u64, tol: f64, min_within: usize, area: f64) {
-    // As measured: shifting 0.1 without the stabilised projection.
-    let sets = &[("scheme.pressure_stabilisation", "0")];
-    check_over_seeds("extended", theta, 0..seeds, sets, tol, min_within, area);
+    check_over_seeds(
+        "extended",
+        theta,
+        0..seeds,
+        EXTENDED_SETS,
+        tol,
+        min_within,
+        area,
+    );
 }
 
 #[test]
@@ -1105,11 +1115,8 @@ fn extended_contact_line_spreads_to_30_degrees_over_seeds() {
     // With the re-initialisation before session 45 (`reinit_support` false): with the support
     // test, the default since, the same runs stall 9.2 / 9.9 / 12.0 deg short (area +3.8 / +4.8
     // / +4.2 %): here the gas phi ahead of the line collapsing along the floor led the line on.
-    let sets = &[
-        ("scheme.pressure_stabilisation", "0"),
-        ("scheme.reinit_support", "false"),
-    ];
-    check_over_seeds("extended", "30", 0..3, sets, 2.0, 2, 0.05);
+    let sets = [EXTENDED_SETS, &[("scheme.reinit_support", "false")]].concat();
+    check_over_seeds("extended", "30", 0..3, &sets, 2.0, 2, 0.05);
 }
 
 /// The contact-line force scheme's settings in these tests: the stabilised projection (tau
@@ -1141,7 +1148,7 @@ fn force_contact_line_spreads_to_30_degrees_over_seeds() {
     // support test (the default since, second part) the same seeds read 2.45, 1.35, 4.06 deg,
     // contour area +1.56, +1.74, +3.43 %: the gas phi ahead of the line no longer collapses
     // along the floor, and that collapse had led the line on (the extended scheme loses more).
-    let old = [FORCE_SETS[0], ("scheme.reinit_support", "false")];
+    let old = [FORCE_SETS, &[("scheme.reinit_support", "false")]].concat();
     let runs = check_over_seeds("force", "30", 0..3, &old, 2.0, 2, 0.025);
     assert!(runs.iter().all(|r| r.0 < 3.0), "{runs:?}");
     let runs = check_over_seeds("force", "30", 0..3, FORCE_SETS, 2.5, 2, 0.036);
