@@ -1153,4 +1153,26 @@ fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
         },
     )
     .with_friction(scene.scheme.contact_line_friction)
+    .with_hydrostatics(
+        (scene.scheme.contact_fit == crate::scene::ContactFit::Hydrostatic)
+            .then(|| hydrostatic_curvature_gradient(scene)),
+    )
+}
+
+/// G = (rho_+ - rho_-) g / sigma (1/m^2), rho_+ the density of the phi > 0 phase (the phases
+/// after the background `phases[0]`): the rate at which a resting interface's curvature changes
+/// along g (`Wetting::with_hydrostatics`). Zero without gravity or surface tension, and with
+/// more than two phases (no single density jump).
+fn hydrostatic_curvature_gradient(scene: &Scene) -> [f64; 2] {
+    match (
+        scene.gravity_vector(),
+        scene.sigma(),
+        scene.phases.as_slice(),
+    ) {
+        (Some(g), Some(sigma), [outer, inner]) => {
+            let k = (inner.density - outer.density) / sigma;
+            [k * g[0], k * g[1]]
+        }
+        _ => [0.0, 0.0],
+    }
 }

@@ -68,6 +68,10 @@ pub struct Wetting {
     crossings: Vec<Vec2>,
     /// Contact-line friction zeta (Pa s) of `LineModel::Force` (0: none).
     friction: f64,
+    /// The hydrostatic curvature gradient (1/m^2, `with_hydrostatics`).
+    grad_kappa: Vec2,
+    /// Whether the circle's extension stops at its chord's bisector (`with_hydrostatics`).
+    own_side: bool,
 }
 
 /// The treatment next to a contact line (the scene's `scheme.contact_line`).
@@ -205,7 +209,21 @@ impl Wetting {
             points: Vec::new(),
             crossings: Vec::new(),
             friction: 0.0,
+            grad_kappa: [0.0, 0.0],
+            own_side: false,
         }
+    }
+
+    /// The same with the scene's `scheme.contact_fit = "hydrostatic"` when `grad_kappa` is
+    /// given: the hydrostatic curvature gradient G = (rho_+ - rho_-) g / sigma (1/m^2; rho_+
+    /// the density of the phi > 0 phase, zero without gravity) that the force scheme's
+    /// contact-point fit holds the interface to (see `fit_contact`), and the osculating
+    /// circle's extension kept to the point's side of its chord (`extend_from_points`). None:
+    /// the quadratic fit and the whole circle (the default).
+    pub fn with_hydrostatics(mut self, grad_kappa: Option<Vec2>) -> Self {
+        self.grad_kappa = grad_kappa.unwrap_or([0.0, 0.0]);
+        self.own_side = grad_kappa.is_some();
+        self
     }
 
     /// The same with the contact-line friction zeta (Pa s) of the force scheme
@@ -465,7 +483,9 @@ impl Wetting {
                 }
                 let nwl = parts.wall_normal[hub];
                 let en = [-nwl[0], -nwl[1]];
-                let Some((t_c, theta, kappa)) = fit_contact(&self.crossings, tw, en, reach) else {
+                let Some((t_c, theta, kappa)) =
+                    fit_contact(&self.crossings, tw, en, reach, self.grad_kappa)
+                else {
                     continue;
                 };
                 if t_c.abs() > h {
@@ -505,7 +525,9 @@ impl Wetting {
     /// curvature deficit at the wall that bent the interface there). Where the band test reads
     /// |phi_C| too: ahead of an advancing line the gas next to the wall keeps its old, far
     /// distance (the re-initialisation only makes small corrections), which held the wall phi
-    /// negative and pinned the line. Returns the number of particles set.
+    /// negative and pinned the line. With `scheme.contact_fit = "hydrostatic"` only particles on
+    /// the contact point's side of the bisector of the circle's chord on the wall line take
+    /// phi_C: kappa_c (x - x_c) . t_w <= sin theta_d. Returns the number of particles set.
     pub fn extend_from_points(
         &mut self,
         parts: &mut Particles,
@@ -535,7 +557,22 @@ impl Wetting {
                     o[0] * p.n[0] + o[1] * p.n[1]
                 }
             };
+            // The circle meets the wall line again at x_c + 2 (sin theta_d / kappa_c) t_w: past
+            // the bisector of that chord (through c) it turns back to the wall, and there it is
+            // not this line's interface (the other end of a cap has its own point; above a
+            // concave meniscus there is none, and phi_C, vanishing there, collapsed the gas phi
+            // along the wall once the hydrostatic fit's curvature resolved a capillary length
+            // of 4 spacings: issue #4 note, session 47). So with that fit only particles with
+            // kappa_c (o . t_w) <= sin theta_d.
+            let half_chord = p.theta.sin();
+            let own_side = |o: Vec2| -> bool {
+                !(self.own_side && circle)
+                    || p.kappa * (o[0] * p.tw[0] + o[1] * p.tw[1]) <= half_chord
+            };
             for &(a, o) in &self.gather {
+                if !own_side(o) {
+                    continue;
+                }
                 let f = parts.phi[a as usize];
                 let pc = value(o);
                 if a as usize >= nw {
@@ -878,13 +915,29 @@ fn gathered(gather: &[(u32, Vec2)], b: u32) -> bool {
 }
 
 /// The contact point and local angle from zero crossings `pts` (offsets from a first guess on
-/// the wall line): a quadratic b = c0 + c1 a + c2 a^2 fitted with kernel weights (radius
-/// `reach`) in the frame (u, u_perp) of the points' principal direction, met with the wall line
-/// (e_n . p = 0, e_n into the box) by Newton's method. Returns (t_c, theta_d): the point's
-/// coordinate along `tw` and the angle of the curve's tangent there against `tw` (rad, in
-/// (0, pi)); with 3 points a line (c2 = 0: a thin wedge next to the wall holds few crossings
-/// within `reach`), None with fewer or a degenerate fit.
-fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64, f64)> {
+/// the wall line): a curve b(a) = c0 + c1 a + c2 a^2 + c3 a^3 fitted with kernel weights
+/// (radius `reach`) in the frame (u, u_perp) of the points' principal direction, met with the
+/// wall line (e_n . p = 0, e_n into the box) by Newton's method. Returns (t_c, theta_d, kappa):
+/// the point's coordinate along `tw`, the angle of the curve's tangent there against `tw` (rad,
+/// in (0, pi)) and its signed curvature (1/m); with 3 points a line (c2 = c3 = 0: a thin wedge
+/// next to the wall holds few crossings within `reach`), None with fewer or a degenerate fit.
+///
+/// c3 is not fitted but set from `grad_kappa` G = (rho_+ - rho_-) g / sigma: in a resting
+/// interface the Young-Laplace jump balances the hydrostatic pressures,
+///     sigma kappa(x) = const + (rho_+ - rho_-) g . x,
+/// so the curvature changes along the curve as d kappa / ds = G . t, and in the principal frame
+/// (slope b' small) b''' = s_n G . u, s_n = sgn(u_perp . n) = -sgn(t_w x e_n) (n the normal
+/// into phi > 0). Without it a quadratic over a window of 2 h averages a curvature that decays
+/// over the capillary length l_c: at l_c = 4 spacings it read a 30 deg meniscus on a vertical
+/// wall at 35.0 deg and its curvature 44 % low, and the line force drove the line past
+/// equilibrium (issue #4 note, session 47). Without gravity c3 = 0: the quadratic.
+fn fit_contact(
+    pts: &[Vec2],
+    tw: Vec2,
+    en: Vec2,
+    reach: f64,
+    grad_kappa: Vec2,
+) -> Option<(f64, f64, f64)> {
     if pts.len() < 3 {
         return None;
     }
@@ -913,12 +966,19 @@ fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64
     }
     let up = [-u[1], u[0]];
     let scale = reach;
+    // b''' = 6 c3 / scale^2 in the scaled coordinates; none for a straight line.
+    let c3 = if pts.len() < 4 {
+        0.0
+    } else {
+        let s_n = -(tw[0] * en[1] - tw[1] * en[0]).signum();
+        s_n * (grad_kappa[0] * u[0] + grad_kappa[1] * u[1]) * scale * scale / 6.0
+    };
     let mut m = nalgebra::Matrix3::<f64>::zeros();
     let mut r = nalgebra::Vector3::<f64>::zeros();
     for p in pts {
         let wi = weight(p);
         let a = (p[0] * u[0] + p[1] * u[1]) / scale;
-        let b = (p[0] * up[0] + p[1] * up[1]) / scale;
+        let b = (p[0] * up[0] + p[1] * up[1]) / scale - c3 * a * a * a;
         let v = nalgebra::Vector3::new(1.0, a, a * a);
         m += wi * v * v.transpose();
         r += wi * b * v;
@@ -927,16 +987,17 @@ fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64
         let m2 = m.fixed_view::<2, 2>(0, 0).into_owned();
         let r2 = r.fixed_rows::<2>(0).into_owned();
         let c2 = m2.cholesky()?.solve(&r2);
-        nalgebra::Vector3::new(c2[0], c2[1], 0.0)
+        nalgebra::Vector4::new(c2[0], c2[1], 0.0, 0.0)
     } else {
-        m.cholesky()?.solve(&r)
+        let c2 = m.cholesky()?.solve(&r);
+        nalgebra::Vector4::new(c2[0], c2[1], c2[2], c3)
     };
     let (un, upn) = (u[0] * en[0] + u[1] * en[1], up[0] * en[0] + up[1] * en[1]);
     // eta(a) = a u_n + b(a) up_n = 0.
     let mut a = 0.0;
     for _ in 0..20 {
-        let b = c[0] + c[1] * a + c[2] * a * a;
-        let g = un + (c[1] + 2.0 * c[2] * a) * upn;
+        let b = c[0] + c[1] * a + c[2] * a * a + c[3] * a * a * a;
+        let g = un + (c[1] + 2.0 * c[2] * a + 3.0 * c[3] * a * a) * upn;
         if g.abs() < 1e-9 {
             return None;
         }
@@ -949,8 +1010,8 @@ fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64
     if !a.is_finite() || a.abs() > 2.0 {
         return None;
     }
-    let b = c[0] + c[1] * a + c[2] * a * a;
-    let s = c[1] + 2.0 * c[2] * a;
+    let b = c[0] + c[1] * a + c[2] * a * a + c[3] * a * a * a;
+    let s = c[1] + 2.0 * c[2] * a + 3.0 * c[3] * a * a;
     let mut tg = [u[0] + s * up[0], u[1] + s * up[1]];
     if tg[0] * en[0] + tg[1] * en[1] < 0.0 {
         tg = [-tg[0], -tg[1]];
@@ -967,7 +1028,7 @@ fn fit_contact(pts: &[Vec2], tw: Vec2, en: Vec2, reach: f64) -> Option<(f64, f64
         theta.sin() * tw[0] - theta.cos() * en[0],
         theta.sin() * tw[1] - theta.cos() * en[1],
     ];
-    let b2 = 2.0 * c[2] / scale;
+    let b2 = (2.0 * c[2] + 6.0 * c[3] * a) / scale;
     let kappa = b2 * (up[0] * n[0] + up[1] * n[1]) / (1.0 + s * s);
     (theta.is_finite() && t_c.is_finite() && kappa.is_finite()).then_some((t_c, theta, kappa))
 }
@@ -995,7 +1056,7 @@ mod tests {
                 .map(|p| [p[0] - guess[0], p[1] - guess[1]])
                 .collect();
             let (t_c, theta, kappa) =
-                fit_contact(&pts, [1.0, 0.0], [0.0, 1.0], reach).expect("a fit");
+                fit_contact(&pts, [1.0, 0.0], [0.0, 1.0], reach, [0.0, 0.0]).expect("a fit");
             // Measured: |theta error| <= 0.18 deg, |x_c error| <= 2.5e-4 R, kappa 4-6.5 % low
             // (a quadratic over an arc of 0.6 R) for 20..150 deg; at 165 deg (the interface
             // folds back over the wall within the reach) +2.25 deg, x_c 0.012 R, kappa +5.6 %.
@@ -1007,6 +1068,72 @@ mod tests {
             let e = (theta.to_degrees() - deg, t_c + guess[0], kappa * r - 1.0);
             assert!(
                 e.0.abs() < tt && e.1.abs() < tx * r && e.2.abs() < tk,
+                "{deg}: {e:?}"
+            );
+        }
+    }
+
+    /// Zero crossings, half a spacing apart along the curve, on the exact meniscus at a
+    /// vertical wall x = 0 under gravity (CASES.md: with y the height above the far level,
+    ///     x(y) = l_c [acosh(2 l_c / y) - sqrt(4 - y^2 / l_c^2)] - (the same at y_0),
+    /// y_0 = l_c sqrt(2 (1 - sin theta)) the rise, mirrored to a depression above 90 deg), the
+    /// liquid below, l_c = 4 spacings, reach 2 h = 6 spacings: the fit holding the hydrostatic
+    /// curvature gradient G = -g / (g l_c^2) reads the angle within 1.9 deg at 15 and 1.1 deg at
+    /// 30 .. 150 (the quadratic alone: 30 at 35.0), and the curvature at the wall, -y_0 / l_c^2,
+    /// within 25 %.
+    #[test]
+    fn contact_fit_of_a_meniscus_under_gravity_holds_the_hydrostatic_curvature_gradient() {
+        let lc = 4.0_f64;
+        let reach = 6.0;
+        let (tw, en) = ([0.0, -1.0], [1.0, 0.0]);
+        let g = [0.0, -1.0 / (lc * lc)];
+        // (angle, measured error of the angle with G, without G, curvature ratio with G)
+        for (deg, with_g, without_g, kappa) in [
+            (15.0_f64, 1.87, 6.62, 0.751),
+            (30.0, 1.01, 5.02, 0.809),
+            (60.0, 0.18, 2.44, 0.907),
+            (120.0, -0.18, -2.44, 0.907),
+            (150.0, -1.01, -5.02, 0.809),
+        ] {
+            let wetting = deg < 90.0;
+            let th = if wetting { deg } else { 180.0 - deg }.to_radians();
+            let y0 = lc * (2.0 * (1.0 - th.sin())).sqrt();
+            let f = |y: f64| lc * ((2.0 * lc / y).acosh() - (4.0 - (y / lc).powi(2)).sqrt());
+            let sign = if wetting { 1.0 } else { -1.0 };
+            let n = 4000;
+            let curve: Vec<[f64; 2]> = (0..n)
+                .map(|k| y0 + (1e-4 * lc - y0) * k as f64 / (n - 1) as f64)
+                .map(|y| [f(y) - f(y0), sign * y])
+                .collect();
+            let guess = [0.0, sign * (y0 + 0.2)];
+            let (mut pts, mut s, mut next) = (Vec::new(), 0.0, 0.3);
+            for w in curve.windows(2) {
+                let ds = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+                while next <= s + ds {
+                    let t = (next - s) / ds;
+                    let p = [
+                        w[0][0] + t * (w[1][0] - w[0][0]) - guess[0],
+                        w[0][1] + t * (w[1][1] - w[0][1]) - guess[1],
+                    ];
+                    if p[0].hypot(p[1]) <= reach {
+                        pts.push(p);
+                    }
+                    next += 0.5;
+                }
+                s += ds;
+            }
+            let (_, theta, k) = fit_contact(&pts, tw, en, reach, g).expect("a fit");
+            let (_, theta0, _) = fit_contact(&pts, tw, en, reach, [0.0, 0.0]).expect("a fit");
+            let exact_kappa = -sign * y0 / (lc * lc);
+            let e = (
+                theta.to_degrees() - deg,
+                theta0.to_degrees() - deg,
+                k / exact_kappa,
+            );
+            assert!(
+                (e.0 - with_g).abs() < 0.05
+                    && (e.1 - without_g).abs() < 0.05
+                    && (e.2 - kappa).abs() < 0.005,
                 "{deg}: {e:?}"
             );
         }

@@ -428,6 +428,25 @@ pub struct Scheme {
     /// stops (U_cl = 0 at rest). Default 0 (off).
     #[serde(default)]
     pub contact_line_friction: f64,
+    /// The force scheme's contact-point fit (`contact_line` = `force`; unused otherwise).
+    #[serde(default)]
+    pub contact_fit: ContactFit,
+}
+
+/// How the force scheme reads the interface next to a contact line (issue #4 note, session 47).
+#[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
+#[serde(rename_all = "snake_case")]
+pub enum ContactFit {
+    /// A quadratic through the zero crossings within 2 h of the point, and the level set
+    /// extended along its osculating circle.
+    #[default]
+    Quadratic,
+    /// The quadratic plus the cubic term of the hydrostatic curvature gradient
+    /// (rho_+ - rho_-) g / sigma (zero without gravity), which a quadratic over 2 h misses where
+    /// the capillary length is a few spacings; and the circle's extension only on the point's
+    /// side of the bisector of its chord on the wall line (a small circle turns back to the
+    /// wall within the gather).
+    Hydrostatic,
 }
 
 /// Treatment of the fluid next to a contact line.
@@ -525,6 +544,7 @@ impl Default for Scheme {
             contact_line_slip: default_contact_line_slip(),
             contact_line: ContactLineScheme::default(),
             contact_line_friction: 0.0,
+            contact_fit: ContactFit::default(),
         }
     }
 }

@@ -349,6 +349,71 @@ fn container_meniscus_rises_at_the_walls_under_gravity() {
     assert!((depth / wide - 0.9873).abs() < 5e-4, "{depth} / {wide}");
 }
 
+#[test]
+fn hydrostatic_contact_fit_brings_container_menisci_to_their_exact_rise() {
+    // The test above with `scheme.contact_fit = "hydrostatic"` (issue #4 note, session 47): the
+    // force scheme's fit holds the cubic term of the curvature gradient (rho_l - rho_g) g /
+    // sigma, which a quadratic over 2 h = 1.5 l_c misses (on the exact meniscus it reads 30
+    // deg at 35.0 and 60 at 62.4: unit test `contact_fit_of_a_meniscus_under_gravity_...`), so
+    // the line no longer climbs past equilibrium. W/dx 40, measured: 60 deg at 2 reference
+    // times: rise +2.65 % (quadratic +7.12 %), fitted angles -0.88 / -0.75 deg (-2.38 / -2.00),
+    // local +0.86 / +0.81, direct rise -2.74 %, depth -0.0014 W, depth angle +0.84 deg. 30 deg at
+    // 4 reference times: rise -0.69 % (quadratic, at 6: +6.4 %), fitted -1.99 / +2.87 deg, local
+    // +3.55 / +7.18 (still relaxing: warned `not_settled`), direct -7.7 %, depth -0.0076 W.
+    // Without the extension's stop at the chord's bisector the same 30 deg run collapses the gas
+    // phi along the left wall at t = 3.3 s (the profile fit clamps at 0.5 deg from t = 3.45).
+    use meniscus::engine::run::Status;
+    let run = |theta: &str, times: &str| {
+        let (s, _, _) = run_scene(&super::support::preset(
+            "container",
+            &[
+                ("theta", theta),
+                ("bond", "100"),
+                ("density_out", "0.1"),
+                ("aspect", "0.6"),
+                ("fill", "0.5"),
+                ("resolution", "40"),
+                ("end_times", times),
+                ("scheme.contact_fit", "\"hydrostatic\""),
+            ],
+        ));
+        assert_eq!(s.status, Status::Completed, "{theta}: {:?}", s.reason);
+        eprintln!(
+            "hydrostatic fit, container {theta} under gravity: {:?}",
+            s.errors.as_ref().map(|e| &e.values)
+        );
+        s
+    };
+    let s = run("60", "2");
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("meniscus_rise", 0.031),
+            ("contact_angle_left", 1.05),
+            ("contact_angle_right", 0.9),
+            ("meniscus_rise_direct", 0.032),
+            ("meniscus_depth", 0.0017),
+            ("contact_angle_local_left", 1.0),
+            ("contact_angle_local_right", 0.95),
+            ("contact_angle_depth", 1.0),
+        ],
+    );
+    let s = run("30", "4");
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("meniscus_rise", 0.012),
+            ("contact_angle_left", 2.3),
+            ("contact_angle_right", 3.3),
+            ("meniscus_rise_direct", 0.085),
+            ("meniscus_depth", 0.0085),
+            ("contact_angle_local_left", 4.0),
+            ("contact_angle_local_right", 7.6),
+        ],
+    );
+}
+
 /// phi of a container meniscus: the signed distance to the circle of radius r about c, the
 /// liquid below its lower arc and the centre's height (concave), or inside the circle and
 /// below the centre (convex).
