@@ -301,14 +301,12 @@ pub fn fit_young_laplace(lc2: f64, start: [f64; 3], pts: &[[f64; 2]]) -> Option<
 /// l_c^2 = sigma / (drho g) of a scene with gravity along -y and the heavier phase `phases[1]`;
 /// None otherwise.
 pub fn capillary_length_sq(scene: &crate::scene::Scene) -> Option<f64> {
-    let g = scene.gravity_vector()?;
-    let sigma = scene.sigma()?;
-    let drho = scene.phases.get(1)?.density - scene.phases[0].density;
-    let gy = -g[1];
-    if gy <= 0.0 || drho <= 0.0 || g[0] != 0.0 {
+    // G = (rho_1 - rho_0) g / sigma must point down (-y): a heavier drop under gravity along -y.
+    let [gx, gy] = scene.capillary_gradient(1)?;
+    if gx != 0.0 || gy >= 0.0 {
         return None;
     }
-    Some(sigma / (drho * gy))
+    Some(-1.0 / gy)
 }
 
 /// The meniscus depth between two vertical walls a gap `w` apart under gravity along -y

@@ -147,21 +147,18 @@ pub struct Quality {
 /// The capillary length and its resolution: Some((l_c, l_c / dx)) for a multiphase scene with
 /// gravity and surface tension (delta rho: the largest density difference from `phases[0]`).
 pub fn capillary_length(scene: &Scene, dx: f64) -> Option<(f64, f64)> {
-    let g = scene.gravity_vector()?;
-    let sigma = scene.sigma()?;
-    if !scene.is_multiphase() || scene.phases.len() < 2 {
+    if !scene.is_multiphase() {
         return None;
     }
-    let rho0 = scene.phases[0].density;
-    let drho = scene.phases[1..]
-        .iter()
-        .map(|p| (p.density - rho0).abs())
+    // The shortest capillary length over the phases: the largest |G_k|.
+    let gn = (1..scene.phases.len())
+        .filter_map(|k| scene.capillary_gradient(k))
+        .map(|[gx, gy]| (gx * gx + gy * gy).sqrt())
         .fold(0.0, f64::max);
-    let gn = (g[0] * g[0] + g[1] * g[1]).sqrt();
-    if drho <= 0.0 || gn <= 0.0 {
+    if gn <= 0.0 || !gn.is_finite() {
         return None;
     }
-    let lc = (sigma.abs() / (drho * gn)).sqrt();
+    let lc = 1.0 / gn.sqrt();
     Some((lc, lc / dx))
 }
 

@@ -264,7 +264,7 @@ impl Simulation {
             dx,
         );
         let nst = stages.len();
-        let wetting = (multiphase && walls).then(|| wetting_of(scene, &parts));
+        let wetting = (multiphase && walls).then(|| wetting_of(scene, &parts, dx));
         Self {
             scene: scene.clone(),
             domain,
@@ -1117,7 +1117,7 @@ pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
 
 /// The wall treatment of a multiphase scene with walls: contact angles per side (90 where
 /// absent), the wetting phase's side of phi, the scheme, and the scene's wall conditions.
-fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
+fn wetting_of(scene: &Scene, parts: &Particles, dx: f64) -> Wetting {
     use crate::scene::{Boundary, Slip, WettingScheme};
     let sides = scene.sides();
     let slip = |bd: &Boundary| match bd {
@@ -1153,10 +1153,25 @@ fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
         },
     )
     .with_friction(scene.scheme.contact_line_friction)
-    .with_hydrostatics(
-        (scene.scheme.contact_fit == crate::scene::ContactFit::Hydrostatic)
-            .then(|| hydrostatic_curvature_gradient(scene)),
-    )
+    .with_hydrostatics(hydrostatic_fit(scene, dx))
+}
+
+/// The curvature gradient the force scheme's contact fit holds (`scheme.contact_fit`), or None
+/// for the quadratic fit: `hydrostatic` always takes [`hydrostatic_curvature_gradient`] (zero
+/// without gravity); `auto` takes it only where it is non-zero and the capillary length spans
+/// at least `quality::CAPILLARY_LENGTH_SPACINGS` lattice spacings `dx` (m).
+fn hydrostatic_fit(scene: &Scene, dx: f64) -> Option<[f64; 2]> {
+    use crate::scene::ContactFit;
+    let g = hydrostatic_curvature_gradient(scene);
+    match scene.scheme.contact_fit {
+        ContactFit::Quadratic => None,
+        ContactFit::Hydrostatic => Some(g),
+        ContactFit::Auto => {
+            let resolved = crate::engine::quality::capillary_length(scene, dx)
+                .is_some_and(|(_, per)| per >= crate::engine::quality::CAPILLARY_LENGTH_SPACINGS);
+            (g != [0.0, 0.0] && resolved).then_some(g)
+        }
+    }
 }
 
 /// G = (rho_+ - rho_-) g / sigma (1/m^2), rho_+ the density of the phi > 0 phase (the phases
@@ -1164,15 +1179,8 @@ fn wetting_of(scene: &Scene, parts: &Particles) -> Wetting {
 /// along g (`Wetting::with_hydrostatics`). Zero without gravity or surface tension, and with
 /// more than two phases (no single density jump).
 fn hydrostatic_curvature_gradient(scene: &Scene) -> [f64; 2] {
-    match (
-        scene.gravity_vector(),
-        scene.sigma(),
-        scene.phases.as_slice(),
-    ) {
-        (Some(g), Some(sigma), [outer, inner]) => {
-            let k = (inner.density - outer.density) / sigma;
-            [k * g[0], k * g[1]]
-        }
-        _ => [0.0, 0.0],
+    if scene.phases.len() != 2 {
+        return [0.0, 0.0];
     }
+    scene.capillary_gradient(1).unwrap_or([0.0, 0.0])
 }

@@ -214,12 +214,12 @@ impl Wetting {
         }
     }
 
-    /// The same with the scene's `scheme.contact_fit = "hydrostatic"` when `grad_kappa` is
-    /// given: the hydrostatic curvature gradient G = (rho_+ - rho_-) g / sigma (1/m^2; rho_+
+    /// The same with the hydrostatic contact fit (`scheme.contact_fit`: `hydrostatic`, or
+    /// `auto` under gravity with the capillary length resolved) when `grad_kappa` is given: the hydrostatic curvature gradient G = (rho_+ - rho_-) g / sigma (1/m^2; rho_+
     /// the density of the phi > 0 phase, zero without gravity) that the force scheme's
     /// contact-point fit holds the interface to (see `fit_contact`), and the osculating
     /// circle's extension kept to the point's side of its chord (`extend_from_points`). None:
-    /// the quadratic fit and the whole circle (the default).
+    /// the quadratic fit and the whole circle.
     pub fn with_hydrostatics(mut self, grad_kappa: Option<Vec2>) -> Self {
         self.grad_kappa = grad_kappa.unwrap_or([0.0, 0.0]);
         self.own_side = grad_kappa.is_some();

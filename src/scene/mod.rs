@@ -437,9 +437,15 @@ pub struct Scheme {
 #[derive(Debug, Clone, Copy, Serialize, Deserialize, PartialEq, Eq, Default)]
 #[serde(rename_all = "snake_case")]
 pub enum ContactFit {
+    /// `hydrostatic` where gravity acts across the density jump of two phases and the scene
+    /// resolves the capillary length (at least `quality::CAPILLARY_LENGTH_SPACINGS` = 4
+    /// spacings, the threshold of the `capillary_length_unresolved` warning), `quadratic`
+    /// otherwise: without gravity the two are the same fit, and below 4 spacings a Bond-10
+    /// puddle did not come to rest with the cubic term (issue #4 note, session 48).
+    #[default]
+    Auto,
     /// A quadratic through the zero crossings within 2 h of the point, and the level set
     /// extended along its osculating circle.
-    #[default]
     Quadratic,
     /// The quadratic plus the cubic term of the hydrostatic curvature gradient
     /// (rho_+ - rho_-) g / sigma (zero without gravity), which a quadratic over 2 h misses where
@@ -689,6 +695,17 @@ impl Scene {
     /// Surface tension if present and non-zero.
     pub fn sigma(&self) -> Option<f64> {
         self.surface_tension.filter(|s| *s != 0.0)
+    }
+
+    /// The hydrostatic curvature gradient of phase `k` against `phases[0]`,
+    /// G_k = (rho_k - rho_0) g / sigma (1/m^2; METHOD.md section 6): at rest the interface
+    /// curvature changes along it as d kappa = G_k . dx, and |G_k|^(-1/2) is the capillary
+    /// length. None without gravity or surface tension, or when `k` names no phase.
+    pub fn capillary_gradient(&self, k: usize) -> Option<[f64; 2]> {
+        let g = self.gravity_vector()?;
+        let sigma = self.sigma()?;
+        let scale = (self.phases.get(k)?.density - self.phases.first()?.density) / sigma;
+        Some([scale * g[0], scale * g[1]])
     }
 
     /// Output interval (s).

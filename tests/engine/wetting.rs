@@ -292,11 +292,22 @@ fn container_meniscus_at_60_degrees_settles() {
     assert_eq!(codes, ["not_settled"], "{:?}", s.warnings);
 }
 
+/// The container under gravity of the tests below: Bond 100 (W = 10 l_c), density ratio 10, a
+/// box 0.6 W high half filled, W/dx 40 (l_c = 4 spacings).
+const CONTAINER_GRAVITY: &[(&str, &str)] = &[
+    ("bond", "100"),
+    ("density_out", "0.1"),
+    ("aspect", "0.6"),
+    ("fill", "0.5"),
+    ("resolution", "40"),
+];
+
 #[test]
 fn container_meniscus_rises_at_the_walls_under_gravity() {
     // Target (#4): the rise at the wall within 5 % of l_c sqrt(2 (1 - sin theta)) in a wide
     // box. Bond 100 (W = 10 l_c), density ratio 10, 60 deg, W/dx 40 (l_c = 4 spacings), 2
-    // reference times. Measured through the exact profile fitted to each half (drop-shape
+    // reference times, the quadratic contact fit (`scheme.contact_fit`, the default before
+    // session 48; the default's fit under gravity is the test below). Measured through the exact profile fitted to each half (drop-shape
     // analysis, which reads the exact profile within 0.45 % and 0.37 deg: the test below):
     // rise +7.12 % of the exact profile of this gap (the single-wall rise is 1.27 % above
     // it; the 5 % target is missed at this resolution), fitted angles -2.38 / -2.00 deg;
@@ -306,14 +317,14 @@ fn container_meniscus_rises_at_the_walls_under_gravity() {
     let (s, _, _) = run_scene(&super::support::preset(
         "container",
         &[
-            ("theta", "60"),
-            ("bond", "100"),
-            ("density_out", "0.1"),
-            ("aspect", "0.6"),
-            ("fill", "0.5"),
-            ("resolution", "40"),
-            ("end_times", "2"),
-        ],
+            CONTAINER_GRAVITY,
+            &[
+                ("theta", "60"),
+                ("end_times", "2"),
+                ("scheme.contact_fit", "\"quadratic\""),
+            ],
+        ]
+        .concat(),
     ));
     assert_eq!(s.status, Status::Completed, "{:?}", s.reason);
     eprintln!(
@@ -351,7 +362,8 @@ fn container_meniscus_rises_at_the_walls_under_gravity() {
 
 #[test]
 fn hydrostatic_contact_fit_brings_container_menisci_to_their_exact_rise() {
-    // The test above with `scheme.contact_fit = "hydrostatic"` (issue #4 note, session 47): the
+    // The test above with the default contact fit (`scheme.contact_fit` `auto`, since session
+    // 48; here `hydrostatic`, l_c being 4 spacings; issue #4 note, session 47): the
     // force scheme's fit holds the cubic term of the curvature gradient (rho_l - rho_g) g /
     // sigma, which a quadratic over 2 h = 1.5 l_c misses (on the exact meniscus it reads 30
     // deg at 35.0 and 60 at 62.4: unit test `contact_fit_of_a_meniscus_under_gravity_...`), so
@@ -360,22 +372,14 @@ fn hydrostatic_contact_fit_brings_container_menisci_to_their_exact_rise() {
     // local +0.86 / +0.81, direct rise -2.74 %, depth -0.0014 W, depth angle +0.84 deg. 30 deg at
     // 4 reference times: rise -0.69 % (quadratic, at 6: +6.4 %), fitted -1.99 / +2.87 deg, local
     // +3.55 / +7.18 (still relaxing: warned `not_settled`), direct -7.7 %, depth -0.0076 W.
-    // Without the extension's stop at the chord's bisector the same 30 deg run collapses the gas
-    // phi along the left wall at t = 3.3 s (the profile fit clamps at 0.5 deg from t = 3.45).
+    // Without the extension's stop at the chord's bisector this 30 deg run ends at rise +3.99 %
+    // and fitted left angle -3.39 deg; run on to 6 reference times it collapses the gas phi
+    // along the left wall at t = 3.3 s (the profile fit clamps at 0.5 deg from t = 3.45).
     use meniscus::engine::run::Status;
     let run = |theta: &str, times: &str| {
         let (s, _, _) = run_scene(&super::support::preset(
             "container",
-            &[
-                ("theta", theta),
-                ("bond", "100"),
-                ("density_out", "0.1"),
-                ("aspect", "0.6"),
-                ("fill", "0.5"),
-                ("resolution", "40"),
-                ("end_times", times),
-                ("scheme.contact_fit", "\"hydrostatic\""),
-            ],
+            &[CONTAINER_GRAVITY, &[("theta", theta), ("end_times", times)]].concat(),
         ));
         assert_eq!(s.status, Status::Completed, "{theta}: {:?}", s.reason);
         eprintln!(
@@ -655,14 +659,34 @@ fn exact_sessile_drop_under_gravity(
     resolution: f64,
     case: bool,
 ) -> meniscus::engine::simulation::Simulation {
+    exact_sessile_drop_under_gravity_with(theta_deg, bond, resolution, case, &[])
+}
+
+/// [`exact_sessile_drop_under_gravity`] with further preset settings `sets`.
+fn exact_sessile_drop_under_gravity_with(
+    theta_deg: f64,
+    bond: f64,
+    resolution: f64,
+    case: bool,
+    sets: &[(&str, &str)],
+) -> meniscus::engine::simulation::Simulation {
+    let (theta_s, bond_s, res_s) = (
+        theta_deg.to_string(),
+        bond.to_string(),
+        resolution.to_string(),
+    );
     let mut scene = super::support::preset(
         "sessile-drop",
         &[
-            ("theta", &theta_deg.to_string()),
-            ("bond", &bond.to_string()),
-            ("density_out", "0.1"),
-            ("resolution", &resolution.to_string()),
-        ],
+            &[
+                ("theta", theta_s.as_str()),
+                ("bond", bond_s.as_str()),
+                ("density_out", "0.1"),
+                ("resolution", res_s.as_str()),
+            ][..],
+            sets,
+        ]
+        .concat(),
     );
     if !case {
         scene.case = None;
@@ -787,6 +811,86 @@ fn angles_and_widths_of_exact_drops_under_gravity() {
             "{at}: {}",
             e("base_width_local")
         );
+    }
+}
+
+#[test]
+fn the_force_schemes_contact_points_on_exact_drops_under_gravity() {
+    // The exact Young-Laplace drop (density ratio 10) set as phi before any dynamics: the force
+    // scheme's own angle at each contact point (what its line force balances against theta)
+    // with the quadratic contact fit and with the hydrostatic one (`scheme.contact_fit`), and
+    // its curvature against the exact kappa_c = 1 / b + H / l_c^2 (b the apex radius, H the
+    // height). Measured, angle errors left / right (deg), quadratic -> hydrostatic:
+    //   Bond 1, R0/dx 10 (l_c 10 spacings): 30 -1.21 / -1.01 -> -0.15 / +0.23; 60 -1.59 / -1.84
+    //   -> -0.32 / -0.53; 90 -2.23 / -2.14 -> -0.78 / -0.70; 150 -5.32 / -6.41 -> -3.61 / -4.76.
+    //   Bond 10: R0/dx 16 (l_c 5.1): 60 -5.54 / -5.50 -> -1.61 / -1.60; 90 -7.83 / -7.93 ->
+    //   -3.67 / -3.68; 120 -12.6 / -11.1 -> -8.25 / -6.68; 90 at R0/dx 14 -10.5 / -10.2 ->
+    //   -5.28 / -5.13, at 12 -13.7 / -13.3 -> -7.27 / -7.37.
+    // On a convex drop the quadratic reads the angle low (on a concave meniscus high: unit test
+    // `contact_fit_of_a_meniscus_under_gravity_...`), so its line force holds the line short
+    // of the exact base: the height +4.4 % of the Bond 10 validation case at R0/dx 16. The
+    // hydrostatic fit halves that bias and more, but at Bond 10 it stays 3.7 deg at 90 and 16:
+    // over 2 h = 1.2 l_c the puddle's edge turns by more than the small-slope cubic of the fit
+    // models (curvature read at 0.67 of the exact). In a run the line settles where the
+    // scheme reads theta on the re-initialised phi, not on this one: the Bond 10 drop at R0/dx
+    // 16 ends within +0.58 / +0.87 deg by the fitted profile (validation report).
+    use std::f64::consts::PI;
+    let cases = [
+        // (theta, Bond, R0/dx, hydrostatic bound deg)
+        (30.0f64, 1.0f64, 10.0f64, 0.35f64),
+        (60.0, 1.0, 10.0, 0.65),
+        (90.0, 1.0, 10.0, 0.9),
+        (150.0, 1.0, 10.0, 4.9),
+        (60.0, 10.0, 16.0, 1.75),
+        (90.0, 10.0, 16.0, 3.8),
+        (120.0, 10.0, 16.0, 8.4),
+        (90.0, 10.0, 14.0, 5.4),
+        (90.0, 10.0, 12.0, 7.5),
+    ];
+    for (theta_deg, bond, res, tol) in cases {
+        let read = |fit: &str| {
+            let mut sim = exact_sessile_drop_under_gravity_with(
+                theta_deg,
+                bond,
+                res,
+                false,
+                &[("scheme.contact_fit", fit)],
+            );
+            force_points_on(&mut sim)
+        };
+        let (quadratic, hydrostatic) = (read("\"quadratic\""), read("\"hydrostatic\""));
+        let lc2 = 1.0 / bond;
+        let [b, _, height] = meniscus::engine::drop_shape::young_laplace_shape(
+            0.5 * PI,
+            lc2,
+            theta_deg.to_radians(),
+            1.0,
+        )
+        .expect("a shape");
+        let kappa = 1.0 / b + height / lc2;
+        let at = format!("{theta_deg} deg, Bond {bond}, R0/dx {res}");
+        eprintln!(
+            "exact drop {at}: quadratic {:?}, hydrostatic {:?} (angle error deg, kappa / exact)",
+            quadratic
+                .iter()
+                .map(|p| (p.1 - theta_deg, p.2 / kappa))
+                .collect::<Vec<_>>(),
+            hydrostatic
+                .iter()
+                .map(|p| (p.1 - theta_deg, p.2 / kappa))
+                .collect::<Vec<_>>()
+        );
+        assert_eq!(quadratic.len(), 2, "{at}: {quadratic:?}");
+        assert_eq!(hydrostatic.len(), 2, "{at}: {hydrostatic:?}");
+        for (q, h) in quadratic.iter().zip(&hydrostatic) {
+            let (eq, eh) = (q.1 - theta_deg, h.1 - theta_deg);
+            assert!(eh.abs() < tol, "{at}: hydrostatic {eh:+.2} deg");
+            assert!(
+                eh.abs() < eq.abs(),
+                "{at}: {eh:+.2} against quadratic {eq:+.2}"
+            );
+            assert!(h.2 > q.2, "{at}: curvature {} against {}", h.2, q.2);
+        }
     }
 }
 
@@ -1414,7 +1518,8 @@ fn force_contact_line_under_gravity_at_60_degrees() {
     // support test (the default since) the same run reads +0.49 / +0.87 deg, width -0.32 %,
     // height +0.94 %, contour area +0.69 %: the drop is still spreading at t = 6 (the angles
     // fell 0.6 deg over the last 1.5 s in both), and the two part at the level of a seed's
-    // change (seeds 0..2 above spread by 2 deg).
+    // change (seeds 0..2 above spread by 2 deg). With the quadratic contact fit (the default
+    // until session 48; the default's fit under gravity is the test below).
     let s = run_sessile(&[
         ("theta", "60"),
         ("bond", "1"),
@@ -1425,6 +1530,7 @@ fn force_contact_line_under_gravity_at_60_degrees() {
         ("scheme.shifting", "0.1"),
         ("scheme.pressure_stabilisation", "0.01"),
         ("scheme.reinit_support", "false"),
+        ("scheme.contact_fit", "\"quadratic\""),
     ]);
     super::support::assert_errors_within(
         &s,
@@ -1437,6 +1543,43 @@ fn force_contact_line_under_gravity_at_60_degrees() {
             ("base_width", 0.005),
             ("height", 0.012),
             ("liquid_area", 0.008),
+        ],
+    );
+}
+
+#[test]
+fn the_default_contact_fit_under_gravity_holds_the_60_degree_drop_at_bond_1() {
+    // The scene of the test above with the default re-initialisation and contact fit
+    // (`scheme.contact_fit` `auto`: hydrostatic, l_c = R0 = 10 spacings). Measured: fitted
+    // Young-Laplace angles +0.07 / +0.33 deg (quadratic, old re-initialisation: +0.52 / +0.54;
+    // default re-initialisation +0.49 / +0.87), width +0.20 %, height +0.42 %, contour area
+    // +0.77 %, kinetic energy 2.5e-6 J/m at t = 6 (settled). The local angles read -4.02 / -0.96
+    // deg and the local width +1.78 %; on the exact drop of this scene they read +3.84 / +3.85
+    // deg and -0.38 % (the local circle within 2 h misses the curvature gradient: test
+    // `angles_and_widths_of_exact_drops_under_gravity`), so they are not the errors here and
+    // are held only where they are.
+    let s = run_sessile(&[
+        ("theta", "60"),
+        ("bond", "1"),
+        ("density_out", "0.1"),
+        ("resolution", "10"),
+        ("end_times", "6"),
+        ("scheme.contact_line", "\"force\""),
+        ("scheme.shifting", "0.1"),
+        ("scheme.pressure_stabilisation", "0.01"),
+    ]);
+    assert!(s.warnings.is_empty(), "{:?}", s.warnings);
+    super::support::assert_errors_within(
+        &s,
+        &[
+            ("contact_angle_left", 0.25),
+            ("contact_angle_right", 0.5),
+            ("base_width", 0.004),
+            ("height", 0.0065),
+            ("liquid_area", 0.009),
+            ("contact_angle_local_left", 4.3),
+            ("contact_angle_local_right", 1.3),
+            ("base_width_local", 0.02),
         ],
     );
 }
@@ -1456,6 +1599,10 @@ fn a_bond_10_puddle_comes_to_rest_and_the_gas_phi_keeps_its_distance() {
     // +5.09 %, contour area +0.68 % (the 2 and 3 % targets missed at this l_c; R0/dx 16 over 12
     // reference times: +1.70 / +1.49 deg, width -1.01 %, height +2.41 %), and no gas particle
     // more than 2 h from the liquid below 0.78 of its distance minus h (before: phi = 0).
+    // The default contact fit (`auto`) is the quadratic here (l_c under 4 spacings). With the
+    // hydrostatic fit (measured, 6 reference times) the line kept moving: kinetic energy
+    // 8.1e-4 J/m at t = 3 and 1e-4 at 6, local angles jumping by 10-15 deg, fitted angles
+    // +1.35 / +1.21 deg, height +5.9 %.
     use meniscus::engine::run::Status;
     let scene = super::support::preset(
         "sessile-drop",
