@@ -1153,19 +1153,23 @@ fn wetting_of(scene: &Scene, parts: &Particles, dx: f64) -> Wetting {
         },
     )
     .with_friction(scene.scheme.contact_line_friction)
-    .with_hydrostatics(hydrostatic_fit(scene, dx))
+    .with_hydrostatics(
+        hydrostatic_fit(scene, dx),
+        scene.scheme.contact_fit == crate::scene::ContactFit::HydrostaticArc,
+    )
 }
 
 /// The curvature gradient the force scheme's contact fit holds (`scheme.contact_fit`), or None
-/// for the quadratic fit: `hydrostatic` always takes [`hydrostatic_curvature_gradient`] (zero
-/// without gravity); `auto` takes it only where it is non-zero and the capillary length spans
-/// at least `quality::CAPILLARY_LENGTH_SPACINGS` lattice spacings `dx` (m).
+/// for the quadratic fit: `hydrostatic` and `hydrostatic_arc` always take
+/// [`hydrostatic_curvature_gradient`] (zero without gravity); `auto` takes it only where it is
+/// non-zero and the capillary length spans at least `quality::CAPILLARY_LENGTH_SPACINGS`
+/// lattice spacings `dx` (m).
 fn hydrostatic_fit(scene: &Scene, dx: f64) -> Option<[f64; 2]> {
     use crate::scene::ContactFit;
     let g = hydrostatic_curvature_gradient(scene);
     match scene.scheme.contact_fit {
         ContactFit::Quadratic => None,
-        ContactFit::Hydrostatic => Some(g),
+        ContactFit::Hydrostatic | ContactFit::HydrostaticArc => Some(g),
         ContactFit::Auto => {
             let resolved = crate::engine::quality::capillary_length(scene, dx)
                 .is_some_and(|(_, per)| per >= crate::engine::quality::CAPILLARY_LENGTH_SPACINGS);

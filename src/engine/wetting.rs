@@ -72,6 +72,10 @@ pub struct Wetting {
     grad_kappa: Vec2,
     /// Whether the circle's extension stops at its chord's bisector (`with_hydrostatics`).
     own_side: bool,
+    /// Whether the contact fit is the hydrostatic arc (`fit_arc`, `with_hydrostatics`).
+    arc: bool,
+    /// Scratch of `fit_arc`.
+    arc_scratch: ArcScratch,
 }
 
 /// The treatment next to a contact line (the scene's `scheme.contact_line`).
@@ -211,18 +215,23 @@ impl Wetting {
             friction: 0.0,
             grad_kappa: [0.0, 0.0],
             own_side: false,
+            arc: false,
+            arc_scratch: ArcScratch::default(),
         }
     }
 
-    /// The same with the hydrostatic contact fit (`scheme.contact_fit`: `hydrostatic`, or
-    /// `auto` under gravity with the capillary length resolved) when `grad_kappa` is given: the hydrostatic curvature gradient G = (rho_+ - rho_-) g / sigma (1/m^2; rho_+
-    /// the density of the phi > 0 phase, zero without gravity) that the force scheme's
-    /// contact-point fit holds the interface to (see `fit_contact`), and the osculating
-    /// circle's extension kept to the point's side of its chord (`extend_from_points`). None:
-    /// the quadratic fit and the whole circle.
-    pub fn with_hydrostatics(mut self, grad_kappa: Option<Vec2>) -> Self {
+    /// The same with the hydrostatic contact fit (`scheme.contact_fit`: `hydrostatic`,
+    /// `hydrostatic_arc`, or `auto` under gravity with the capillary length resolved) when
+    /// `grad_kappa` is given: the hydrostatic curvature gradient G = (rho_+ - rho_-) g / sigma
+    /// (1/m^2; rho_+ the density of the phi > 0 phase, zero without gravity) that the force
+    /// scheme's contact-point fit holds the interface to (`fit_contact`; with `arc` the
+    /// Young-Laplace arc of `fit_arc` from there), and the osculating circle's extension kept
+    /// to the point's side of its chord (`extend_from_points`). None: the quadratic fit and
+    /// the whole circle.
+    pub fn with_hydrostatics(mut self, grad_kappa: Option<Vec2>, arc: bool) -> Self {
         self.grad_kappa = grad_kappa.unwrap_or([0.0, 0.0]);
         self.own_side = grad_kappa.is_some();
+        self.arc = arc && grad_kappa.is_some();
         self
     }
 
@@ -483,11 +492,15 @@ impl Wetting {
                 }
                 let nwl = parts.wall_normal[hub];
                 let en = [-nwl[0], -nwl[1]];
-                let Some((t_c, theta, kappa)) =
-                    fit_contact(&self.crossings, tw, en, reach, self.grad_kappa)
+                let Some(mut fit) = fit_contact(&self.crossings, tw, en, reach, self.grad_kappa)
                 else {
                     continue;
                 };
+                if self.arc && self.grad_kappa != [0.0, 0.0] && self.crossings.len() >= 4 {
+                    let (pts, g, sc) = (&self.crossings, self.grad_kappa, &mut self.arc_scratch);
+                    fit = fit_arc(pts, tw, en, reach, g, fit, sc).unwrap_or(fit);
+                }
+                let (t_c, theta, kappa) = fit;
                 if t_c.abs() > h {
                     continue;
                 }
@@ -1033,6 +1046,173 @@ fn fit_contact(
     (theta.is_finite() && t_c.is_finite() && kappa.is_finite()).then_some((t_c, theta, kappa))
 }
 
+/// Segments of the arc [`fit_arc`] integrates (RK4), over 3 `reach` from the contact point.
+const ARC_SEGMENTS: usize = 48;
+
+/// Scratch of [`fit_arc`], reused across contact points and steps.
+#[derive(Debug, Clone, Default)]
+pub struct ArcScratch {
+    /// Crossings in the wall frame (along t_w, along e_n).
+    pf: Vec<Vec2>,
+    /// Square roots of their kernel weights.
+    sw: Vec<f64>,
+    /// Residuals at the iterate and at a trial.
+    r0: Vec<f64>,
+    r1: Vec<f64>,
+    /// Jacobian rows.
+    jac: Vec<[f64; 3]>,
+}
+
+/// The contact point, angle and curvature of the resting interface through zero crossings
+/// `pts` (offsets from a point on the wall line, as in [`fit_contact`], whose answer `start`
+/// starts the iteration): the arc from the contact point x_c = t_c t_w at the angle theta
+/// against t_w, whose curvature follows the hydrostatic balance along it,
+///     x'(s) = t(psi),  psi'(s) = -kappa(s),  kappa = kappa_c + G . (x - x_c),
+/// (psi the tangent's angle in the frame (t_w, e_n), kappa > 0 bending towards phi > 0, G the
+/// hydrostatic curvature gradient), with (t_c, theta, kappa_c) fitted by damped Gauss-Newton to
+/// the kernel-weighted distances of the crossings from it. It is the Young-Laplace interface
+/// itself, whatever its slope: where the capillary length is a few spacings the interface
+/// turns by tens of degrees within the 2 h of the crossings, past the small-slope cubic of
+/// `fit_contact` (on the exact Bond 10 drop at 90 deg and R0/dx 16 that reads -3.7 deg, this
+/// -0.2; issue #4 note, session 48). None where the iteration leaves (0, pi).
+fn fit_arc(
+    pts: &[Vec2],
+    tw: Vec2,
+    en: Vec2,
+    reach: f64,
+    grad_kappa: Vec2,
+    start: (f64, f64, f64),
+    sc: &mut ArcScratch,
+) -> Option<(f64, f64, f64)> {
+    let gf = [
+        grad_kappa[0] * tw[0] + grad_kappa[1] * tw[1],
+        grad_kappa[0] * en[0] + grad_kappa[1] * en[1],
+    ];
+    sc.pf.clear();
+    sc.sw.clear();
+    for p in pts {
+        sc.pf
+            .push([p[0] * tw[0] + p[1] * tw[1], p[0] * en[0] + p[1] * en[1]]);
+        sc.sw.push(
+            kernel((p[0] * p[0] + p[1] * p[1]) / (reach * reach))
+                .max(1e-3)
+                .sqrt(),
+        );
+    }
+    let ds = 3.0 * reach / ARC_SEGMENTS as f64;
+    // Scaled unknowns (t_c / reach, theta, kappa_c reach); residuals over reach.
+    let residuals = |q: [f64; 3], pf: &[Vec2], sw: &[f64], out: &mut Vec<f64>| -> bool {
+        let (tc, kc) = (q[0] * reach, q[2] / reach);
+        let rate = |x: Vec2, psi: f64| -> (Vec2, f64) {
+            let k = kc + gf[0] * (x[0] - tc) + gf[1] * x[1];
+            ([psi.cos(), psi.sin()], -k)
+        };
+        let mut arc = [[0.0f64; 2]; ARC_SEGMENTS + 1];
+        let (mut x, mut psi) = ([tc, 0.0], q[1]);
+        arc[0] = x;
+        for node in arc.iter_mut().skip(1) {
+            let (d1, p1) = rate(x, psi);
+            let (d2, p2) = rate(
+                [x[0] + 0.5 * ds * d1[0], x[1] + 0.5 * ds * d1[1]],
+                psi + 0.5 * ds * p1,
+            );
+            let (d3, p3) = rate(
+                [x[0] + 0.5 * ds * d2[0], x[1] + 0.5 * ds * d2[1]],
+                psi + 0.5 * ds * p2,
+            );
+            let (d4, p4) = rate([x[0] + ds * d3[0], x[1] + ds * d3[1]], psi + ds * p3);
+            x = [
+                x[0] + ds / 6.0 * (d1[0] + 2.0 * d2[0] + 2.0 * d3[0] + d4[0]),
+                x[1] + ds / 6.0 * (d1[1] + 2.0 * d2[1] + 2.0 * d3[1] + d4[1]),
+            ];
+            psi += ds / 6.0 * (p1 + 2.0 * p2 + 2.0 * p3 + p4);
+            *node = x;
+        }
+        out.clear();
+        for (p, w) in pf.iter().zip(sw) {
+            // Signed distance to the nearest segment (positive to the tangent's left).
+            let mut best = (f64::INFINITY, 0.0);
+            for seg in arc.windows(2) {
+                let (a, b) = (seg[0], seg[1]);
+                let d = [b[0] - a[0], b[1] - a[1]];
+                let l2 = (d[0] * d[0] + d[1] * d[1]).max(1e-300);
+                let t = (((p[0] - a[0]) * d[0] + (p[1] - a[1]) * d[1]) / l2).clamp(0.0, 1.0);
+                let e = [p[0] - a[0] - t * d[0], p[1] - a[1] - t * d[1]];
+                let dist = (e[0] * e[0] + e[1] * e[1]).sqrt();
+                if dist < best.0 {
+                    best = (dist, (d[0] * e[1] - d[1] * e[0]).signum() * dist);
+                }
+            }
+            out.push(w * best.1 / reach);
+        }
+        out.iter().all(|v| v.is_finite())
+    };
+    let ArcScratch {
+        pf,
+        sw,
+        r0,
+        r1,
+        jac,
+    } = sc;
+    let mut q = [start.0 / reach, start.1, start.2 * reach];
+    if !residuals(q, pf, sw, r0) {
+        return None;
+    }
+    let mut cost: f64 = r0.iter().map(|v| v * v).sum();
+    let mut lambda = 1e-3;
+    const STEP: f64 = 1e-6;
+    'outer: for _ in 0..30 {
+        jac.clear();
+        jac.resize(r0.len(), [0.0; 3]);
+        for k in 0..3 {
+            let mut qk = q;
+            qk[k] += STEP;
+            if !residuals(qk, pf, sw, r1) {
+                return None;
+            }
+            for (row, (a, b)) in jac.iter_mut().zip(r1.iter().zip(r0.iter())) {
+                row[k] = (a - b) / STEP;
+            }
+        }
+        let mut m = nalgebra::Matrix3::<f64>::zeros();
+        let mut grad = nalgebra::Vector3::<f64>::zeros();
+        for (row, r) in jac.iter().zip(r0.iter()) {
+            let j = nalgebra::Vector3::new(row[0], row[1], row[2]);
+            m += j * j.transpose();
+            grad += j * *r;
+        }
+        // Levenberg-Marquardt damping: a trial that does not lower the cost is refused.
+        for _ in 0..8 {
+            let damped = m + nalgebra::Matrix3::from_diagonal(&(m.diagonal() * lambda));
+            let Some(ch) = damped.cholesky() else {
+                lambda *= 10.0;
+                continue;
+            };
+            let step = ch.solve(&(-grad));
+            let trial = [q[0] + step[0], q[1] + step[1], q[2] + step[2]];
+            if residuals(trial, pf, sw, r1) {
+                let c: f64 = r1.iter().map(|v| v * v).sum();
+                if c < cost {
+                    let converged = cost - c <= 1e-14 * cost || step.norm() < 1e-10;
+                    q = trial;
+                    std::mem::swap(r0, r1);
+                    cost = c;
+                    lambda = (0.3 * lambda).max(1e-9);
+                    if converged {
+                        break 'outer;
+                    }
+                    continue 'outer;
+                }
+            }
+            lambda *= 10.0;
+        }
+        break;
+    }
+    let (tc, theta, kc) = (q[0] * reach, q[1], q[2] / reach);
+    (theta > 0.0 && theta < std::f64::consts::PI && tc.is_finite() && kc.is_finite())
+        .then_some((tc, theta, kc))
+}
+
 #[cfg(test)]
 mod tests {
     use super::fit_contact;
@@ -1077,10 +1257,43 @@ mod tests {
     /// vertical wall x = 0 under gravity (CASES.md: with y the height above the far level,
     ///     x(y) = l_c [acosh(2 l_c / y) - sqrt(4 - y^2 / l_c^2)] - (the same at y_0),
     /// y_0 = l_c sqrt(2 (1 - sin theta)) the rise, mirrored to a depression above 90 deg), the
-    /// liquid below, l_c = 4 spacings, reach 2 h = 6 spacings: the fit holding the hydrostatic
-    /// curvature gradient G = -g / (g l_c^2) reads the angle within 1.9 deg at 15 and 1.1 deg at
-    /// 30 .. 150 (the quadratic alone: 30 at 35.0), and the curvature at the wall, -y_0 / l_c^2,
-    /// within 25 %.
+    /// liquid below, within `reach` of a guess 0.2 spacings off the contact point (spacing 1);
+    /// with the exact curvature at the wall, -y_0 / l_c^2.
+    fn meniscus_crossings(deg: f64, lc: f64, reach: f64) -> (Vec<[f64; 2]>, f64) {
+        let wetting = deg < 90.0;
+        let th = if wetting { deg } else { 180.0 - deg }.to_radians();
+        let y0 = lc * (2.0 * (1.0 - th.sin())).sqrt();
+        let f = |y: f64| lc * ((2.0 * lc / y).acosh() - (4.0 - (y / lc).powi(2)).sqrt());
+        let sign = if wetting { 1.0 } else { -1.0 };
+        let n = 4000;
+        let curve: Vec<[f64; 2]> = (0..n)
+            .map(|k| y0 + (1e-4 * lc - y0) * k as f64 / (n - 1) as f64)
+            .map(|y| [f(y) - f(y0), sign * y])
+            .collect();
+        let guess = [0.0, sign * (y0 + 0.2)];
+        let (mut pts, mut s, mut next) = (Vec::new(), 0.0, 0.3);
+        for w in curve.windows(2) {
+            let ds = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
+            while next <= s + ds {
+                let t = (next - s) / ds;
+                let p = [
+                    w[0][0] + t * (w[1][0] - w[0][0]) - guess[0],
+                    w[0][1] + t * (w[1][1] - w[0][1]) - guess[1],
+                ];
+                if p[0].hypot(p[1]) <= reach {
+                    pts.push(p);
+                }
+                next += 0.5;
+            }
+            s += ds;
+        }
+        (pts, -sign * y0 / (lc * lc))
+    }
+
+    /// On [`meniscus_crossings`] at l_c = 4 spacings, reach 2 h = 6 spacings: the fit holding
+    /// the hydrostatic curvature gradient G = -g / (g l_c^2) reads the angle within 1.9 deg at
+    /// 15 and 1.1 deg at 30 .. 150 (the quadratic alone: 30 at 35.0), and the curvature at the
+    /// wall within 25 %.
     #[test]
     fn contact_fit_of_a_meniscus_under_gravity_holds_the_hydrostatic_curvature_gradient() {
         let lc = 4.0_f64;
@@ -1095,36 +1308,9 @@ mod tests {
             (120.0, -0.18, -2.44, 0.907),
             (150.0, -1.01, -5.02, 0.809),
         ] {
-            let wetting = deg < 90.0;
-            let th = if wetting { deg } else { 180.0 - deg }.to_radians();
-            let y0 = lc * (2.0 * (1.0 - th.sin())).sqrt();
-            let f = |y: f64| lc * ((2.0 * lc / y).acosh() - (4.0 - (y / lc).powi(2)).sqrt());
-            let sign = if wetting { 1.0 } else { -1.0 };
-            let n = 4000;
-            let curve: Vec<[f64; 2]> = (0..n)
-                .map(|k| y0 + (1e-4 * lc - y0) * k as f64 / (n - 1) as f64)
-                .map(|y| [f(y) - f(y0), sign * y])
-                .collect();
-            let guess = [0.0, sign * (y0 + 0.2)];
-            let (mut pts, mut s, mut next) = (Vec::new(), 0.0, 0.3);
-            for w in curve.windows(2) {
-                let ds = (w[1][0] - w[0][0]).hypot(w[1][1] - w[0][1]);
-                while next <= s + ds {
-                    let t = (next - s) / ds;
-                    let p = [
-                        w[0][0] + t * (w[1][0] - w[0][0]) - guess[0],
-                        w[0][1] + t * (w[1][1] - w[0][1]) - guess[1],
-                    ];
-                    if p[0].hypot(p[1]) <= reach {
-                        pts.push(p);
-                    }
-                    next += 0.5;
-                }
-                s += ds;
-            }
+            let (pts, exact_kappa) = meniscus_crossings(deg, lc, reach);
             let (_, theta, k) = fit_contact(&pts, tw, en, reach, g).expect("a fit");
             let (_, theta0, _) = fit_contact(&pts, tw, en, reach, [0.0, 0.0]).expect("a fit");
-            let exact_kappa = -sign * y0 / (lc * lc);
             let e = (
                 theta.to_degrees() - deg,
                 theta0.to_degrees() - deg,
@@ -1136,6 +1322,32 @@ mod tests {
                     && (e.2 - kappa).abs() < 0.005,
                 "{deg}: {e:?}"
             );
+        }
+    }
+
+    /// The hydrostatic arc (`fit_arc`) from the cubic fit's answer on the same exact menisci:
+    /// measured angle errors +0.19 / +0.07 / +0.015 deg at 15 / 30 / 60 (mirrored at 120, 150)
+    /// and the curvature within 0.2 % (the cubic: +1.87 / +1.01 / +0.18 deg, 0.75 .. 0.91).
+    #[test]
+    fn the_hydrostatic_arc_reads_the_exact_meniscus() {
+        let lc = 4.0_f64;
+        let reach = 6.0;
+        let (tw, en) = ([0.0, -1.0], [1.0, 0.0]);
+        let g = [0.0, -1.0 / (lc * lc)];
+        let mut sc = super::ArcScratch::default();
+        for (deg, tol) in [
+            (15.0_f64, 0.2),
+            (30.0, 0.08),
+            (60.0, 0.02),
+            (120.0, 0.02),
+            (150.0, 0.08),
+        ] {
+            let (pts, exact_kappa) = meniscus_crossings(deg, lc, reach);
+            let start = fit_contact(&pts, tw, en, reach, g).expect("a fit");
+            let (_, theta, k) =
+                super::fit_arc(&pts, tw, en, reach, g, start, &mut sc).expect("an arc");
+            let e = (theta.to_degrees() - deg, k / exact_kappa - 1.0);
+            assert!(e.0.abs() < tol && e.1.abs() < 0.003, "{deg}: {e:?}");
         }
     }
 }

@@ -453,6 +453,12 @@ pub enum ContactFit {
     /// side of the bisector of its chord on the wall line (a small circle turns back to the
     /// wall within the gather).
     Hydrostatic,
+    /// `hydrostatic`, then the Young-Laplace arc from the contact point (its curvature
+    /// following (rho_+ - rho_-) g . x / sigma along it, at any slope) fitted to the crossings
+    /// by Gauss-Newton: it reads the exact drops and menisci under gravity within 0.3 deg where
+    /// `hydrostatic` is up to 8 deg off on a puddle's edge (issue #4 note, session 48). Not the
+    /// default: not yet validated in runs. Without gravity the same as `hydrostatic`.
+    HydrostaticArc,
 }
 
 /// Treatment of the fluid next to a contact line.

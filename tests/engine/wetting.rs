@@ -831,23 +831,27 @@ fn the_force_schemes_contact_points_on_exact_drops_under_gravity() {
     // of the exact base: the height +4.4 % of the Bond 10 validation case at R0/dx 16. The
     // hydrostatic fit halves that bias and more, but at Bond 10 it stays 3.7 deg at 90 and 16:
     // over 2 h = 1.2 l_c the puddle's edge turns by more than the small-slope cubic of the fit
-    // models (curvature read at 0.67 of the exact). In a run the line settles where the
+    // models (curvature read at 0.67 of the exact). The hydrostatic arc (`hydrostatic_arc`,
+    // the Young-Laplace arc from the contact point fitted by Gauss-Newton) reads: Bond 1: 30
+    // -0.11 / +0.28, 60 -0.05 / -0.16, 90 -0.06 / -0.05, 150 +0.74 / -1.07; Bond 10 at 16: 60
+    // +0.16 / +0.19, 90 -0.23 / -0.13, 120 -1.79 / -0.14; 90 at 14 -0.74 / -0.82, at 12 -0.86 /
+    // -0.83; its curvature within 3.2 % of the exact. In a run the line settles where the
     // scheme reads theta on the re-initialised phi, not on this one: the Bond 10 drop at R0/dx
     // 16 ends within +0.58 / +0.87 deg by the fitted profile (validation report).
     use std::f64::consts::PI;
     let cases = [
-        // (theta, Bond, R0/dx, hydrostatic bound deg)
-        (30.0f64, 1.0f64, 10.0f64, 0.35f64),
-        (60.0, 1.0, 10.0, 0.65),
-        (90.0, 1.0, 10.0, 0.9),
-        (150.0, 1.0, 10.0, 4.9),
-        (60.0, 10.0, 16.0, 1.75),
-        (90.0, 10.0, 16.0, 3.8),
-        (120.0, 10.0, 16.0, 8.4),
-        (90.0, 10.0, 14.0, 5.4),
-        (90.0, 10.0, 12.0, 7.5),
+        // (theta, Bond, R0/dx, hydrostatic bound deg, arc bound deg)
+        (30.0f64, 1.0f64, 10.0f64, 0.35f64, 0.35f64),
+        (60.0, 1.0, 10.0, 0.65, 0.2),
+        (90.0, 1.0, 10.0, 0.9, 0.1),
+        (150.0, 1.0, 10.0, 4.9, 1.2),
+        (60.0, 10.0, 16.0, 1.75, 0.25),
+        (90.0, 10.0, 16.0, 3.8, 0.3),
+        (120.0, 10.0, 16.0, 8.4, 1.9),
+        (90.0, 10.0, 14.0, 5.4, 0.9),
+        (90.0, 10.0, 12.0, 7.5, 0.95),
     ];
-    for (theta_deg, bond, res, tol) in cases {
+    for (theta_deg, bond, res, tol, tol_arc) in cases {
         let read = |fit: &str| {
             let mut sim = exact_sessile_drop_under_gravity_with(
                 theta_deg,
@@ -858,7 +862,11 @@ fn the_force_schemes_contact_points_on_exact_drops_under_gravity() {
             );
             force_points_on(&mut sim)
         };
-        let (quadratic, hydrostatic) = (read("\"quadratic\""), read("\"hydrostatic\""));
+        let (quadratic, hydrostatic, arc) = (
+            read("\"quadratic\""),
+            read("\"hydrostatic\""),
+            read("\"hydrostatic_arc\""),
+        );
         let lc2 = 1.0 / bond;
         let [b, _, height] = meniscus::engine::drop_shape::young_laplace_shape(
             0.5 * PI,
@@ -870,13 +878,16 @@ fn the_force_schemes_contact_points_on_exact_drops_under_gravity() {
         let kappa = 1.0 / b + height / lc2;
         let at = format!("{theta_deg} deg, Bond {bond}, R0/dx {res}");
         eprintln!(
-            "exact drop {at}: quadratic {:?}, hydrostatic {:?} (angle error deg, kappa / exact)",
+            "exact drop {at}: quadratic {:?}, hydrostatic {:?}, arc {:?} (angle error deg, kappa / exact)",
             quadratic
                 .iter()
                 .map(|p| (p.1 - theta_deg, p.2 / kappa))
                 .collect::<Vec<_>>(),
             hydrostatic
                 .iter()
+                .map(|p| (p.1 - theta_deg, p.2 / kappa))
+                .collect::<Vec<_>>(),
+            arc.iter()
                 .map(|p| (p.1 - theta_deg, p.2 / kappa))
                 .collect::<Vec<_>>()
         );
@@ -890,6 +901,19 @@ fn the_force_schemes_contact_points_on_exact_drops_under_gravity() {
                 "{at}: {eh:+.2} against quadratic {eq:+.2}"
             );
             assert!(h.2 > q.2, "{at}: curvature {} against {}", h.2, q.2);
+        }
+        assert_eq!(arc.len(), 2, "{at}: {arc:?}");
+        for a in &arc {
+            assert!(
+                (a.1 - theta_deg).abs() < tol_arc,
+                "{at}: arc {:+.2} deg",
+                a.1 - theta_deg
+            );
+            assert!(
+                (a.2 / kappa - 1.0).abs() < 0.035,
+                "{at}: arc kappa {}",
+                a.2 / kappa
+            );
         }
     }
 }
