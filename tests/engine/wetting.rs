@@ -1529,6 +1529,19 @@ fn sessile_drop_at_bond_1_takes_the_young_laplace_shape() {
     );
 }
 
+/// The 60 deg drop at Bond 1 of the two tests below: density ratio 10, from the half-disc, R0/dx
+/// 10, 6 reference times, `scheme.contact_line = "force"` with shifting 0.1 and tau 0.01.
+const BOND_1_FORCE_60: &[(&str, &str)] = &[
+    ("theta", "60"),
+    ("bond", "1"),
+    ("density_out", "0.1"),
+    ("resolution", "10"),
+    ("end_times", "6"),
+    ("scheme.contact_line", "\"force\""),
+    ("scheme.shifting", "0.1"),
+    ("scheme.pressure_stabilisation", "0.01"),
+];
+
 #[test]
 fn force_contact_line_under_gravity_at_60_degrees() {
     // Bond 1, 60 deg, ratio 10, from the half-disc, R0/dx = 10, 6 reference times, with
@@ -1544,18 +1557,16 @@ fn force_contact_line_under_gravity_at_60_degrees() {
     // fell 0.6 deg over the last 1.5 s in both), and the two part at the level of a seed's
     // change (seeds 0..2 above spread by 2 deg). With the quadratic contact fit (the default
     // until session 48; the default's fit under gravity is the test below).
-    let s = run_sessile(&[
-        ("theta", "60"),
-        ("bond", "1"),
-        ("density_out", "0.1"),
-        ("resolution", "10"),
-        ("end_times", "6"),
-        ("scheme.contact_line", "\"force\""),
-        ("scheme.shifting", "0.1"),
-        ("scheme.pressure_stabilisation", "0.01"),
-        ("scheme.reinit_support", "false"),
-        ("scheme.contact_fit", "\"quadratic\""),
-    ]);
+    let s = run_sessile(
+        &[
+            BOND_1_FORCE_60,
+            &[
+                ("scheme.reinit_support", "false"),
+                ("scheme.contact_fit", "\"quadratic\""),
+            ],
+        ]
+        .concat(),
+    );
     super::support::assert_errors_within(
         &s,
         &[
@@ -1582,16 +1593,7 @@ fn the_default_contact_fit_under_gravity_holds_the_60_degree_drop_at_bond_1() {
     // deg and -0.38 % (the local circle within 2 h misses the curvature gradient: test
     // `angles_and_widths_of_exact_drops_under_gravity`), so they are not the errors here and
     // are held only where they are.
-    let s = run_sessile(&[
-        ("theta", "60"),
-        ("bond", "1"),
-        ("density_out", "0.1"),
-        ("resolution", "10"),
-        ("end_times", "6"),
-        ("scheme.contact_line", "\"force\""),
-        ("scheme.shifting", "0.1"),
-        ("scheme.pressure_stabilisation", "0.01"),
-    ]);
+    let s = run_sessile(BOND_1_FORCE_60);
     assert!(s.warnings.is_empty(), "{:?}", s.warnings);
     super::support::assert_errors_within(
         &s,
